@@ -3,7 +3,13 @@
 A run's seed becomes a :class:`numpy.random.SeedSequence` that is spawned, always in the
 same order, into one stream per component. Two runs with the same seed therefore see the
 same sea, gusts and sensor noise whatever controller flies them (common random numbers),
-and changing how one component consumes random numbers leaves the others untouched.
+and changing how one component consumes random numbers leaves the others untouched: the
+particle-filter deck predictor draws from ``predictor`` and the deck-observation fault
+channel from ``faults``, so choosing another predictor or fault preset leaves the sensor
+noise of a seed as it was.
+
+New streams are appended at the end: :meth:`numpy.random.SeedSequence.spawn` numbers its
+children in order, so the existing streams keep their values when the list grows.
 """
 
 from __future__ import annotations
@@ -20,6 +26,8 @@ STREAM_NAMES = (
     "sensors",
     "controller",
     "dispersion",
+    "predictor",
+    "faults",
 )
 
 
@@ -31,6 +39,8 @@ class RunStreams(NamedTuple):
     sensors: np.random.Generator
     controller: np.random.Generator
     dispersion: np.random.Generator
+    predictor: np.random.Generator
+    faults: np.random.Generator
 
 
 def spawn_streams(seed: int | np.random.SeedSequence) -> RunStreams:

@@ -2,8 +2,10 @@
 glide slope and NMPC controller, stepped at the control period until touchdown.
 
 Every random component draws from its own stream of the run's seed
-(:func:`carrier_landing.environment.streams.spawn_streams`), so two controllers flown
-with the same seed meet the same sea, gusts and sensor noise.
+(:func:`carrier_landing.environment.streams.spawn_streams`), so two runs flown with the
+same seed meet the same sea, gusts and sensor noise whatever their controller, deck
+predictor (the particle filter draws from ``predictor``) or faults (the deck-observation
+channel draws from ``faults``).
 
 Touchdown and metrics (``docs/landing.md``):
 
@@ -148,7 +150,7 @@ def simulate(
     env = build_environment(scenario.environment, dt, streams)
     sensors = scenario.sensors
     predictor = build_predictor(
-        scenario.predictor, env.deck, dt, sensors.deck_noise_std_m, streams.sensors
+        scenario.predictor, env.deck, dt, sensors.deck_noise_std_m, streams.predictor
     )
     ctrl = build_controller(scenario, kind, problem, params, streams.controller)
     horizon = ctrl.horizon
@@ -166,7 +168,7 @@ def simulate(
     plant, dispersion = _dispersion(scenario, streams.dispersion, params)
     plant = faulty_plant(plant, scenario.faults)
     faults = scenario.faults
-    deck_channel = DeckObservationChannel(faults, dt, streams.sensors)
+    deck_channel = DeckObservationChannel(faults, dt, streams.faults)
     bias = np.asarray(faults.sensor_bias)
     monitor = WaveOffMonitor(scenario.waveoff, problem, dt) if scenario.waveoff.enabled else None
     climb_steps = int(round(scenario.waveoff.climb_time_s / dt))

@@ -9,7 +9,8 @@
 * **model mismatch**: the plant's mass, inertia and lift/pitch derivatives differ from the
   model inside the controllers.
 
-Faults draw their randomness from the run's ``sensors`` stream.
+Faults draw their randomness from the run's own ``faults`` stream, so a dropout preset
+leaves the sensor noise of a seed unchanged.
 """
 
 from __future__ import annotations
