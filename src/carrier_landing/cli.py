@@ -115,7 +115,7 @@ def disturbances_command(
 def _run_disturbances(wind, seed, out, duration, config, aircraft, no_plots) -> list[Path]:
     import math
 
-    from carrier_landing.output import prepare_out_dir
+    from carrier_landing.output import OutputFolder
 
     if duration is not None and not (math.isfinite(duration) and 0.0 < duration <= 3600.0):
         _fail(f"--duration must be a number of seconds in (0, 3600]; got {duration}")
@@ -123,24 +123,23 @@ def _run_disturbances(wind, seed, out, duration, config, aircraft, no_plots) -> 
     scenario = _scenario(config, {"aircraft.preset": aircraft.value if aircraft else None})
     winds = ALL_WINDS if wind == WindChoice.all else (wind.value,)
     scenarios = {w: _scenario_for_wind(scenario, w) for w in winds}
-    out_dir = prepare_out_dir(out)
+    with OutputFolder(out) as folder:
+        import pandas as pd
 
-    import pandas as pd
+        from carrier_landing.environment.approach import sample_disturbances
+        from carrier_landing.output import write_parquet
 
-    from carrier_landing.environment.approach import sample_disturbances
-    from carrier_landing.output import write_parquet
-
-    frames = {w: sample_disturbances(s, seed, duration) for w, s in scenarios.items()}
-    table = pd.concat([f.assign(wind=w) for w, f in frames.items()], ignore_index=True)
-    written = [out_dir / "disturbances.parquet"]
-    write_parquet(table, written[0])
-    for w, f in frames.items():
-        typer.echo(
-            f"{w:>8s}: steady wind {f.attrs['steady_wind_mps']:.2f} m/s, wave height "
-            f"{f.attrs['wave_height_m']:.1f} m, {len(f)} samples"
-        )
-    if not no_plots:
-        written += _disturbance_figures(frames, out_dir)
+        frames = {w: sample_disturbances(s, seed, duration) for w, s in scenarios.items()}
+        table = pd.concat([f.assign(wind=w) for w, f in frames.items()], ignore_index=True)
+        written = [folder.file("disturbances.parquet")]
+        write_parquet(table, written[0])
+        for w, f in frames.items():
+            typer.echo(
+                f"{w:>8s}: steady wind {f.attrs['steady_wind_mps']:.2f} m/s, wave height "
+                f"{f.attrs['wave_height_m']:.1f} m, {len(f)} samples"
+            )
+        if not no_plots:
+            written += _disturbance_figures(frames, folder)
     for path in written:
         typer.echo(f"wrote {path}")
     return written
@@ -152,17 +151,17 @@ def _scenario_for_wind(scenario, wind: str):
     return with_overrides(scenario, {"environment.wind.scale": wind})
 
 
-def _disturbance_figures(frames, out_dir: Path) -> list[Path]:
+def _disturbance_figures(frames, folder) -> list[Path]:
     from carrier_landing.output import save_figure
     from carrier_landing.plots.disturbances import plot_deck_motion, plot_wind_components
 
     paths = []
     ax = plot_deck_motion(frames)
-    paths.append(out_dir / "fig5_deck_motion.png")
+    paths.append(folder.file("fig5_deck_motion.png"))
     save_figure(ax.figure, paths[-1])
     for w, frame in frames.items():
         axes = plot_wind_components(frame, title=f"Wind and air wake, {w} wind")
-        paths.append(out_dir / f"fig6_wind_{w}.png")
+        paths.append(folder.file(f"fig6_wind_{w}.png"))
         save_figure(axes[0].figure, paths[-1])
     return paths
 
@@ -184,31 +183,31 @@ def glide_command(
 
 
 def _run_glide(wind, seed, out, config, aircraft, no_plots) -> list[Path]:
-    from carrier_landing.output import prepare_out_dir
+    from carrier_landing.output import OutputFolder
 
     scenario = _scenario(
         config,
         {"aircraft.preset": aircraft.value if aircraft else None, "environment.wind.scale": wind},
     )
-    out_dir = prepare_out_dir(out)
-    from carrier_landing.output import save_figure, write_parquet
-    from carrier_landing.simulation.glide import fly_trimmed_glide
+    with OutputFolder(out) as folder:
+        from carrier_landing.output import save_figure, write_parquet
+        from carrier_landing.simulation.glide import fly_trimmed_glide
 
-    frame = fly_trimmed_glide(scenario, seed)
-    written = [out_dir / f"glide_{wind}.parquet"]
-    write_parquet(frame, written[0])
-    last = frame.iloc[-1]
-    typer.echo(
-        f"glide in {wind} wind: {len(frame)} steps, final x {last['x_m']:.1f} m, "
-        f"height error {last['height_error_m']:+.2f} m (max |error| "
-        f"{frame['height_error_m'].abs().max():.2f} m)"
-    )
-    if not no_plots:
-        from carrier_landing.plots.trajectory import plot_glide
+        frame = fly_trimmed_glide(scenario, seed)
+        written = [folder.file(f"glide_{wind}.parquet")]
+        write_parquet(frame, written[0])
+        last = frame.iloc[-1]
+        typer.echo(
+            f"glide in {wind} wind: {len(frame)} steps, final x {last['x_m']:.1f} m, "
+            f"height error {last['height_error_m']:+.2f} m (max |error| "
+            f"{frame['height_error_m'].abs().max():.2f} m)"
+        )
+        if not no_plots:
+            from carrier_landing.plots.trajectory import plot_glide
 
-        axes = plot_glide(frame, title=f"Trimmed open-loop glide, {wind} wind")
-        written.append(out_dir / f"glide_{wind}.png")
-        save_figure(axes[0].figure, written[-1])
+            axes = plot_glide(frame, title=f"Trimmed open-loop glide, {wind} wind")
+            written.append(folder.file(f"glide_{wind}.png"))
+            save_figure(axes[0].figure, written[-1])
     for path in written:
         typer.echo(f"wrote {path}")
     return written
@@ -291,31 +290,38 @@ def _run_simulation(
             **(extra or {}),
         },
     )
-    out_dir = _prepare(out)
-    from carrier_landing.output import save_figure, write_json
-    from carrier_landing.simulation.closed_loop import simulate
+    from carrier_landing.output import OutputFolder
 
-    trajectory = simulate(scenario, seed, controller)
-    summary = trajectory.summary
-    written = [out_dir / "trajectory.parquet", out_dir / "summary.json"]
-    trajectory.to_parquet(written[0])
-    write_json(summary, written[1])
-    st = summary["step_time_ms"]
-    typer.echo(
-        f"{controller} in {wind} wind, seed {seed}: {summary['status']}; landing error "
-        f"{_fmt(summary['landing_error_m'])} m, touchdown {_fmt(summary['touchdown_dispersion_m'])}"
-        f" m from x_d, RMSE {_fmt(summary['rmse_m'])} m, sink {_fmt(summary['sink_rate_mps'])}"
-        f" m/s; step time p50 {_fmt(st['p50'], 3)} ms, p95 {_fmt(st['p95'], 3)} ms"
-    )
-    if not no_plots:
-        from carrier_landing.plots.landing import plot_landing, plot_trajectory
+    # Errors raised after the folder is made (an infeasible trim, a missing air-wake
+    # table, a failing figure) remove what this command made: nothing is left behind.
+    with OutputFolder(out) as folder:
+        from carrier_landing.output import save_figure, write_json
+        from carrier_landing.simulation.closed_loop import simulate
 
-        axes = plot_landing(trajectory.data, title=f"{controller}, {wind} wind, seed {seed}")
-        written.append(out_dir / f"landing_{controller}.png")
-        save_figure(axes[0].figure, written[-1])
-        ax = plot_trajectory(trajectory.data, title=f"Final approach, {controller}, {wind} wind")
-        written.append(out_dir / f"trajectory_{controller}.png")
-        save_figure(ax.figure, written[-1])
+        trajectory = simulate(scenario, seed, controller)
+        summary = trajectory.summary
+        written = [folder.file("trajectory.parquet"), folder.file("summary.json")]
+        trajectory.to_parquet(written[0])
+        write_json(summary, written[1])
+        st = summary["step_time_ms"]
+        typer.echo(
+            f"{controller} in {wind} wind, seed {seed}: {summary['status']}; landing error "
+            f"{_fmt(summary['landing_error_m'])} m, touchdown "
+            f"{_fmt(summary['touchdown_dispersion_m'])} m from x_d, RMSE "
+            f"{_fmt(summary['rmse_m'])} m, sink {_fmt(summary['sink_rate_mps'])} m/s; "
+            f"step time p50 {_fmt(st['p50'], 3)} ms, p95 {_fmt(st['p95'], 3)} ms"
+        )
+        if not no_plots:
+            from carrier_landing.plots.landing import plot_landing, plot_trajectory
+
+            title = f"{controller}, {wind} wind, seed {seed}"
+            axes = plot_landing(trajectory.data, title=title)
+            written.append(folder.file(f"landing_{controller}.png"))
+            save_figure(axes[0].figure, written[-1])
+            title = f"Final approach, {controller}, {wind} wind"
+            ax = plot_trajectory(trajectory.data, title=title)
+            written.append(folder.file(f"trajectory_{controller}.png"))
+            save_figure(ax.figure, written[-1])
     for path in written:
         typer.echo(f"wrote {path}")
     return summary
@@ -323,12 +329,6 @@ def _run_simulation(
 
 def _fmt(value, digits: int = 3) -> str:
     return "n/a" if value is None else f"{value:.{digits}f}"
-
-
-def _prepare(out: Path) -> Path:
-    from carrier_landing.output import prepare_out_dir
-
-    return prepare_out_dir(out)
 
 
 @app.command("demo")
@@ -389,7 +389,16 @@ def campaign_command(
     names = parse_list(controllers, CONTROLLER_NAMES, "--controllers")
     wind_list = parse_list(winds, WIND_NAMES, "--winds")
     k = (os.cpu_count() or 1) if workers is None else workers
-    run_campaign(scenario, names, wind_list, runs, seed, out, k, scheduler, log=typer.echo)
+    result = run_campaign(scenario, names, wind_list, runs, seed, out, k, scheduler, log=typer.echo)
+    if result["errors"]:
+        total = len(names) * len(wind_list) * runs
+        typer.echo(
+            f"error: {result['errors']} of {total} runs raised an unexpected error (status "
+            f"'error'; the error and traceback columns of {str(Path(out) / 'runs')!r} say "
+            "which and why); re-run the same command to fly them again",
+            err=True,
+        )
+        raise typer.Exit(code=1)
 
 
 @app.command("report")

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from carrier_landing.campaign.report import write_report
-from carrier_landing.campaign.runner import connect, execute
+from carrier_landing.campaign.runner import check_setup, connect, execute
 from carrier_landing.campaign.store import RunStore
 from carrier_landing.config import ScenarioConfig
 from carrier_landing.errors import ConfigError
@@ -42,16 +42,30 @@ def run_campaign(
     scheduler: str | None = None,
     log: Callable[[str], None] = print,
 ) -> dict:
-    """Run (or resume) a campaign into ``out`` and write its report."""
+    """Run (or resume) a campaign into ``out`` and write its report.
+
+    Everything a run needs is built once before anything is written
+    (:func:`~carrier_landing.campaign.runner.check_setup`): a configuration error raises
+    :class:`ConfigError` and leaves ``out`` untouched. On resume, the leftovers of
+    interrupted writes are deleted, and runs whose file is broken or whose status is
+    ``error`` are flown again (:meth:`RunStore.done`).
+
+    Returns:
+        ``runs_done`` (flown by this call), ``errors`` (runs on disk with status
+        ``error`` at the end: unexpected exceptions, never a controller's failure),
+        ``elapsed_s``, ``runs_per_min`` and the ``report`` paths.
+    """
     if runs < 1:
         raise ConfigError(f"--runs must be a positive integer; got {runs}")
     if seed < 0:
         raise ConfigError(f"--seed must be a non-negative integer; got {seed}")
     if workers < 0:
         raise ConfigError(f"--workers must be >= 0; got {workers}")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out must be a directory; {str(out)!r} is an existing file")
     if scheduler is not None:
         connect(scheduler).close()  # fail fast, before anything is written
-    store = RunStore(out)
     spec = {
         "controllers": controllers,
         "winds": winds,
@@ -59,15 +73,22 @@ def run_campaign(
         "seed": seed,
         "scenario": scenario.model_dump(mode="json"),
     }
+    check_setup(spec["scenario"], controllers, winds)
+    store = RunStore(out)
     store.check_or_save_spec(spec)
+    for path in store.remove_temporary_files():
+        log(f"campaign: removed {path.name}, left by an interrupted write")
     done = store.done()
+    for path in store.discarded:
+        log(f"campaign: {path.name} does not read back as one run; it is flown again")
     tasks = [
         (c, w, r) for w in winds for r in range(runs) for c in controllers if (c, w, r) not in done
     ]
     total = len(controllers) * len(winds) * runs
+    rerun = f", {len(store.errored)} of them again after an error" if store.errored else ""
     log(
         f"campaign: {total} runs, {total - len(tasks)} already done, {len(tasks)} to run"
-        f" ({'serial' if workers == 0 and scheduler is None else 'dask'})"
+        f"{rerun} ({'serial' if workers == 0 and scheduler is None else 'dask'})"
     )
     counts = {"done": 0, "failed": 0}
     start = time.perf_counter()
@@ -87,13 +108,16 @@ def run_campaign(
     elapsed = time.perf_counter() - start
     frame = store.read_all()
     paths = write_report(store.directory, frame, spec) if len(frame) else []
+    errors = int((frame["status"] == "error").sum()) if len(frame) else 0
     rate = counts["done"] / elapsed * 60.0 if elapsed > 0 and counts["done"] else 0.0
     log(
         f"campaign: {counts['done']} runs in {elapsed:.1f} s ({rate:.0f} runs/min), "
-        f"{counts['failed']} not landed; report: {', '.join(str(p) for p in paths)}"
+        f"{counts['failed']} not landed, {errors} errors; "
+        f"report: {', '.join(str(p) for p in paths)}"
     )
     return {
         "runs_done": counts["done"],
+        "errors": errors,
         "elapsed_s": elapsed,
         "runs_per_min": rate,
         "report": [str(p) for p in paths],

@@ -39,10 +39,12 @@ COLUMNS = [
     "success_ci_high",
     "wave_offs",
     "crashes",
+    "errors",
     "step_time_mean_ms",
     "step_time_p95_ms",
     "paper_landing_error_m",
     "paper_rmse_m",
+    "diff_pairs",
     "landing_error_diff_vs_capf_improved_m",
     "diff_ci_low_m",
     "diff_ci_high_m",
@@ -52,29 +54,46 @@ COLUMNS = [
 def table4(runs: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
     """One row per controller and wind, with paired differences against capf-improved.
 
-    Success is ``status == "landed"``; the landing error and RMSE statistics are over the
-    landed runs. The paired difference is the mean over runs (same
-    run index, hence the same sea and gusts) of the landing-error difference, with a
-    percentile-bootstrap 95 % interval.
+    * ``runs``: rows of the cell; ``errors``: of them, runs with status ``error`` (an
+      unexpected exception, not a controller's failure: left out of every statistic);
+      ``wave_offs`` and ``crashes`` count their statuses.
+    * ``success_rate``: ``landed / (runs - errors)``, with the Wilson 95 % interval
+      (``nan`` if every run errored).
+    * ``landing_error_*`` and ``rmse_mean_m``: over the landed runs only (mean, and the
+      sample standard deviation with ``ddof = 1``; ``nan`` below two landings).
+    * Paired difference (controller minus capf-improved, landing error): over the run
+      indices where both the controller and capf-improved landed (same run index, hence
+      the same sea and gusts); ``diff_pairs`` counts them. The mean with its BCa
+      bootstrap 95 % interval (:func:`bootstrap_mean_interval`, seeded with ``seed``).
+      Empty (``nan``) on the capf-improved rows.
     """
     rng = np.random.default_rng(seed)
     rows = []
     for (controller, wind), g in runs.groupby(["controller", "wind"], sort=False):
         n = len(g)
-        landed = int((g["status"] == "landed").sum())
-        low, high = wilson_interval(landed, n)
-        # Landing error and RMSE describe landings: wave-offs and crashes are counted in
-        # their own columns, not averaged in.
+        errors = int((g["status"] == "error").sum())
         ok = g["status"] == "landed"
+        landed = int(ok.sum())
+        low, high = wilson_interval(landed, n - errors)
+        # Landing error and RMSE describe landings: wave-offs, crashes and errors are
+        # counted in their own columns, not averaged in.
         le = pd.to_numeric(g.loc[ok, "landing_error_m"], errors="coerce")
+        rmse = pd.to_numeric(g.loc[ok, "rmse_m"], errors="coerce")
         paper = PAPER_TABLE4.get((controller, wind), (np.nan, np.nan))
+        pairs = np.nan
         diff = (np.nan, np.nan, np.nan)
-        ref = runs[(runs["controller"] == REFERENCE) & (runs["wind"] == wind)]
-        if controller != REFERENCE and len(ref):
-            paired = g.merge(ref, on="run", suffixes=("", "_ref"))
-            d = pd.to_numeric(paired["landing_error_m"], errors="coerce") - pd.to_numeric(
-                paired["landing_error_m_ref"], errors="coerce"
+        if controller != REFERENCE:
+            ref = runs[
+                (runs["controller"] == REFERENCE)
+                & (runs["wind"] == wind)
+                & (runs["status"] == "landed")
+            ]
+            both = g[ok].merge(ref, on="run", suffixes=("", "_ref"))
+            d = pd.to_numeric(both["landing_error_m"], errors="coerce") - pd.to_numeric(
+                both["landing_error_m_ref"], errors="coerce"
             )
+            d = d[np.isfinite(d)]
+            pairs = len(d)
             diff = bootstrap_mean_interval(d.to_numpy(), rng)
         rows.append(
             [
@@ -83,16 +102,18 @@ def table4(runs: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
                 n,
                 le.mean(),
                 le.std(ddof=1) if le.count() > 1 else np.nan,
-                pd.to_numeric(g["rmse_m"], errors="coerce").mean(),
-                landed / n,
+                rmse.mean(),
+                landed / (n - errors) if n > errors else np.nan,
                 low,
                 high,
                 int((g["status"] == "wave_off").sum()),
                 int((g["status"] == "crashed").sum()),
+                errors,
                 pd.to_numeric(g["step_time_mean_ms"], errors="coerce").mean(),
                 pd.to_numeric(g["step_time_p95_ms"], errors="coerce").mean(),
                 paper[0],
                 paper[1],
+                pairs,
                 *diff,
             ]
         )

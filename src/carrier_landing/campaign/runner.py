@@ -11,6 +11,14 @@ interface; ``scheduler = ADDRESS`` connects to an existing cluster instead. Task
 in chunks of a few runs so that scheduling overhead stays small; each worker compiles (or
 loads from the on-disk cache) the kernels once. Finished runs are written by the client
 as their chunks return.
+
+Errors: :func:`check_setup` builds, in the client and before the first run, what every
+run needs (the scenario of each wind, the trim within the actuator limits, the problem,
+the environment with its air-wake table, the deck predictor and each controller), so a
+configuration error is one :class:`~carrier_landing.errors.ConfigError` before anything is
+written. Inside a run nothing raises: an unexpected exception becomes the status
+``error`` with ``"<type>: <message>"`` in the ``error`` field and the traceback in
+``traceback``, and the campaign goes on.
 """
 
 from __future__ import annotations
@@ -56,27 +64,76 @@ def flatten_summary(summary: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
-def run_one(scenario_data: dict, controller: str, wind: str, run: int, base_seed: int) -> dict:
-    """Fly one campaign run; never raises (an unexpected error becomes a status)."""
+def scenario_for_wind(scenario_data: dict, wind: str):
+    """The validated scenario of the campaign's runs in ``wind``."""
     from carrier_landing.config import parse_scenario
+
+    data = dict(scenario_data)
+    env = dict(data.get("environment", {}))
+    env["wind"] = {**env.get("wind", {}), "scale": wind}
+    data["environment"] = env
+    return parse_scenario(data, source="campaign scenario")
+
+
+def check_setup(scenario_data: dict, controllers: list[str], winds: list[str]) -> None:
+    """Build once what every run of the campaign needs, with the functions the runs use.
+
+    Only the package's own errors are expected here; anything else is a bug and is
+    raised as it is.
+
+    Raises:
+        ConfigError: naming the field, its value and what is allowed, for the first
+            scenario, trim, air-wake table, predictor or controller that cannot be built.
+    """
+    from carrier_landing.aircraft.parameters import get_preset
+    from carrier_landing.aircraft.trim import trim
+    from carrier_landing.control.problem import build_problem
+    from carrier_landing.environment.build import build_environment
+    from carrier_landing.environment.streams import spawn_streams
+    from carrier_landing.errors import TrimError
+    from carrier_landing.guidance.predictors import build_predictor
+    from carrier_landing.simulation.closed_loop import build_controller
+
+    for wind in winds:
+        scenario = scenario_for_wind(scenario_data, wind)
+        preset = get_preset(scenario.aircraft.preset)
+        limits = scenario.actuators.limits()
+        try:
+            trim_point = trim(
+                preset.params, preset.reference_speed_mps, preset.glide_slope_deg, limits
+            )
+        except TrimError as exc:
+            raise ConfigError(
+                f"actuators: {exc}; the [actuators] limits delta_e_min_rad, "
+                "delta_e_max_rad, delta_t_min and delta_t_max must contain the trim"
+            ) from None
+        dt = scenario.dt_s
+        problem = build_problem(scenario.controller, preset, trim_point, limits, dt)
+        streams = spawn_streams(0)
+        env = build_environment(scenario.environment, dt, streams)
+        build_predictor(
+            scenario.predictor, env.deck, dt, scenario.sensors.deck_noise_std_m, streams.sensors
+        )
+        for controller in controllers:
+            build_controller(scenario, controller, problem, preset.params, streams.controller)
+
+
+def run_one(scenario_data: dict, controller: str, wind: str, run: int, base_seed: int) -> dict:
+    """Fly one campaign run; never raises (an unexpected error becomes the status ``error``)."""
     from carrier_landing.simulation.closed_loop import simulate
 
     seed = run_seed(base_seed, wind, run)
     start = time.perf_counter()
     try:
-        data = dict(scenario_data)
-        env = dict(data.get("environment", {}))
-        env["wind"] = {**env.get("wind", {}), "scale": wind}
-        data["environment"] = env
-        scenario = parse_scenario(data, source="campaign scenario")
+        scenario = scenario_for_wind(scenario_data, wind)
         row = flatten_summary(simulate(scenario, seed, controller).summary)
         row["error"] = ""
     except Exception as exc:  # noqa: BLE001 - a campaign run never raises
         row = {
-            "status": "solver_failed",
+            "status": "error",
             "seed": seed,
             "error": f"{type(exc).__name__}: {exc}",
-            "traceback": traceback.format_exc(limit=3),
+            "traceback": traceback.format_exc(limit=-12),  # the innermost frames
         }
     row.update(controller=controller, wind=wind, run=int(run), seed=seed)
     row["wall_time_s"] = time.perf_counter() - start

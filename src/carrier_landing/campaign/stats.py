@@ -1,44 +1,69 @@
-"""Statistics for campaign reports: Wilson intervals and paired bootstrap intervals."""
+"""Statistics for campaign reports: Wilson intervals and paired bootstrap intervals.
+
+Both come from SciPy: :func:`scipy.stats.binomtest` (``proportion_ci(method="wilson")``)
+and :func:`scipy.stats.bootstrap` (``method="BCa"``). The functions here only fix the
+conventions for the degenerate samples a campaign can produce, without warnings.
+"""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from scipy.stats import norm
+from scipy.stats import binomtest, bootstrap
+
+NAN = float("nan")
 
 
 def wilson_interval(successes: int, trials: int, level: float = 0.95) -> tuple[float, float]:
     """Wilson score interval of a binomial proportion (E. B. Wilson, JASA 22, 1927).
 
     ``p~ = (p + z^2/2n) / (1 + z^2/n)``, half-width
-    ``z sqrt(p(1-p)/n + z^2/4n^2) / (1 + z^2/n)``. Returns ``(nan, nan)`` for no trials.
+    ``z sqrt(p(1-p)/n + z^2/4n^2) / (1 + z^2/n)``, without continuity correction, as
+    :meth:`scipy.stats.BinomTestResult.proportion_ci` computes it. Returns ``(nan, nan)``
+    for no trials.
+
+    Raises:
+        ValueError: if ``successes`` is not in ``[0, trials]``.
     """
     if trials <= 0:
-        return float("nan"), float("nan")
+        return NAN, NAN
     if not 0 <= successes <= trials:
         raise ValueError(f"successes must be in [0, {trials}]; got {successes}")
-    z = norm.ppf(0.5 + level / 2.0)
-    p = successes / trials
-    denom = 1.0 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denom
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
+    ci = binomtest(int(successes), int(trials)).proportion_ci(
+        confidence_level=level, method="wilson"
+    )
+    return float(ci.low), float(ci.high)
 
 
 def bootstrap_mean_interval(
     values: np.ndarray, rng: np.random.Generator, resamples: int = 4000, level: float = 0.95
 ) -> tuple[float, float, float]:
-    """Mean and percentile-bootstrap interval of the mean (for paired differences).
+    """Mean and BCa bootstrap interval of the mean (for paired differences).
 
-    Returns ``(mean, low, high)``; ``nan`` for an empty sample.
+    Efron's bias-corrected and accelerated interval (Efron & Tibshirani 1993, ch. 14) from
+    :func:`scipy.stats.bootstrap`. Non-finite values are dropped first. Returns
+    ``(mean, low, high)``; the degenerate samples give, without warnings:
+
+    * no value: ``(nan, nan, nan)``;
+    * one value ``x``: ``(x, nan, nan)`` (one value says nothing about the spread);
+    * ``n >= 2`` equal values ``x``: ``(x, x, x)`` (every resample has the mean ``x``).
     """
     values = np.asarray(values, dtype=float)
     values = values[np.isfinite(values)]
     if values.size == 0:
-        return float("nan"), float("nan"), float("nan")
-    idx = rng.integers(0, values.size, size=(resamples, values.size))
-    means = values[idx].mean(axis=1)
-    alpha = (1.0 - level) / 2.0
-    low, high = np.quantile(means, [alpha, 1.0 - alpha])
-    return float(values.mean()), float(low), float(high)
+        return NAN, NAN, NAN
+    mean = float(values.mean())
+    if values.size < 2:
+        return mean, NAN, NAN
+    if np.all(values == values[0]):
+        x = float(values[0])
+        return x, x, x
+    result = bootstrap(
+        (values,),
+        np.mean,
+        n_resamples=resamples,
+        batch=1000,  # bounds the memory of the resamples and of the jackknife
+        confidence_level=level,
+        method="BCa",
+        rng=rng,
+    )
+    return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)

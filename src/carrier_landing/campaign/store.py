@@ -1,10 +1,15 @@
 """Resumable, crash-safe storage of a campaign: one Parquet file per finished run.
 
 ``DIR/runs/<controller>__<wind>__<run>.parquet`` holds one row (the keys ``controller,
-wind, run`` and every summary field); a file is written to a temporary name and renamed,
-so a run is either complete on disk or absent, even after SIGKILL. ``pandas.read_parquet(
-DIR / "runs")`` reads them all. ``DIR/campaign.json`` holds the resolved campaign; a
-resume with a different one is refused.
+wind, run`` and every summary field); a file is written to a temporary name, flushed and
+renamed (:func:`carrier_landing.output._atomic`), so a run is either complete on disk or
+absent, even after SIGKILL. ``pandas.read_parquet(DIR / "runs")`` reads them all.
+``DIR/campaign.json`` holds the resolved campaign; a resume with a different one is refused.
+
+On resume (:meth:`RunStore.done`) a run counts as done only if its file reads back as one
+row of :data:`ROW_SCHEMA` with the keys of its name and a status other than ``error``;
+a file that does not (truncated by a disk failure, written by something else) is deleted
+and its run flown again, and a run that ended in ``error`` is flown again.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from carrier_landing.errors import ConfigError
-from carrier_landing.output import _atomic, prepare_out_dir, write_json
+from carrier_landing.output import _atomic, prepare_out_dir, remove_temporary_files, write_json
 
 SPEC_FILE = "campaign.json"
 
@@ -45,12 +50,33 @@ def _name(controller: str, wind: str, run: int) -> str:
     return f"{controller}__{wind}__{run:06d}.parquet"
 
 
+def read_run_file(path: Path, key: tuple[str, str, int]) -> dict[str, Any] | None:
+    """The row of a run file, or ``None`` if it is not one row of :data:`ROW_SCHEMA`
+    with the keys ``key`` (unreadable, truncated, empty, another schema, misnamed)."""
+    try:
+        table = pq.read_table(path)
+    except (OSError, ValueError, pa.ArrowException):
+        return None
+    if not table.schema.equals(ROW_SCHEMA) or table.num_rows != 1:
+        return None
+    row = table.to_pylist()[0]
+    if (row["controller"], row["wind"], row["run"]) != key:
+        return None
+    return row
+
+
 class RunStore:
     """The ``runs/`` folder of a campaign directory."""
 
     def __init__(self, directory: str | Path):
         self.directory = prepare_out_dir(directory)
         self.runs_dir = prepare_out_dir(self.directory / "runs")
+        self.discarded: list[Path] = []  # broken run files deleted by :meth:`done`
+        self.errored: set[tuple[str, str, int]] = set()  # runs on disk with status error
+
+    def remove_temporary_files(self) -> list[Path]:
+        """Delete what interrupted atomic writes left in the campaign folder and ``runs/``."""
+        return remove_temporary_files(self.directory) + remove_temporary_files(self.runs_dir)
 
     def check_or_save_spec(self, spec: dict[str, Any]) -> None:
         """Save the campaign spec, or refuse to resume with a different one."""
@@ -70,11 +96,26 @@ class RunStore:
             write_json(canonical, path)
 
     def done(self) -> set[tuple[str, str, int]]:
+        """The runs to skip on resume: their file reads back whole and did not error.
+
+        A broken file is deleted (and listed in :attr:`discarded`); a run with status
+        ``error`` is not done (listed in :attr:`errored`; its file is replaced when it
+        is flown again).
+        """
         keys = set()
-        for p in self.runs_dir.glob("*.parquet"):
+        for p in sorted(self.runs_dir.glob("*.parquet")):
             parts = p.stem.split("__")
-            if len(parts) == 3 and parts[2].isdigit():
-                keys.add((parts[0], parts[1], int(parts[2])))
+            if not (len(parts) == 3 and parts[2].isdigit()):
+                continue
+            key = (parts[0], parts[1], int(parts[2]))
+            row = read_run_file(p, key)
+            if row is None:
+                p.unlink(missing_ok=True)
+                self.discarded.append(p)
+            elif row["status"] == "error":
+                self.errored.add(key)
+            else:
+                keys.add(key)
         return keys
 
     def write(self, row: dict[str, Any]) -> None:
