@@ -1,4 +1,8 @@
-"""CAPF-NMPC against answers known independently, and its hard guarantees."""
+"""CAPF-NMPC against answers known independently, and its hard guarantees.
+
+The independent answers (quadrature, direct rollouts, BFGS) are in ``capf_oracles.py``;
+Monte Carlo tolerances come from independent repetitions (seeds) of the CAPF.
+"""
 
 from __future__ import annotations
 
@@ -6,199 +10,243 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from numba import njit
 from scipy.optimize import minimize
+from scipy.stats import t as student_t
 
-from carrier_landing.aircraft.integrate import rk4_tuple
-from carrier_landing.aircraft.parameters import get_preset
-from carrier_landing.aircraft.trim import trim
-from carrier_landing.config import CapfConfig, ScenarioConfig
-from carrier_landing.control.capf import CapfController, barrier_square, build_capf_settings
-from carrier_landing.control.problem import build_problem, stage_cost_and_margins
+from capf_oracles import (
+    LIMITS,
+    PROBLEM,
+    TRIM,
+    WIND,
+    held_move_neg_log_likelihood,
+    make_controller,
+    posterior_by_quadrature,
+    start_state,
+)
+from carrier_landing.control.problem import project_control
 
-PRESET = get_preset("paper")
-LIMITS = ScenarioConfig().actuators.limits()
-TRIM = trim(PRESET.params, 69.69, -3.5, LIMITS)
-PROBLEM = build_problem(ScenarioConfig().controller, PRESET, TRIM, LIMITS, 0.02)
-WIND = (-11.0, 0.3)
-
-
-def _start(dh=1.0):
-    x = TRIM.state(-1000.0, 1000.0 * np.tan(np.radians(3.5)) + dh)
-    x[2] += WIND[0] * np.cos(x[4])
-    x[3] += WIND[0] * np.sin(x[4])
-    return x
-
-
-@njit(cache=True)
-def _held_move_cost(
-    x0, ue, ut, u_prev, deck, wind_x, wind_h, aircraft, problem, horizon, alpha, beta, sigma
-):
-    """Negative log-likelihood of one held move (the CAPF target), by direct rollout."""
-    s = (x0[0], x0[1], x0[2], x0[3], x0[4], x0[5])
-    total = 0.0
-    prev = (u_prev[0], u_prev[1])
-    for t in range(horizon):
-        s = rk4_tuple(s, (ue, ut), wind_x, wind_h, aircraft, problem.dt, 1)
-        cost, margins = stage_cost_and_margins(
-            s, (ue, ut), prev, deck[t + 1], wind_x, wind_h, problem
-        )
-        pen = 0.0
-        for g in margins:
-            pen += barrier_square(g, alpha, beta)
-        total += cost + 0.5 * pen / (sigma * sigma)
-        prev = (ue, ut)
-    return total
+# A state where the likelihood pulls on both channels and the constraint-aware barrier is of
+# order one: 6 m/s of extra body-axis w (the short period answers with pitch rates that
+# reach the |q| <= 1 rad/s constraint inside the horizon) and 4 m/s slow. Here the barrier
+# moves the elevator answer by ~3 posterior std, and the prior still covers the posterior
+# well (importance-sampling ESS ~ 500 of 20 000 draws).
+ACTIVE = start_state()
+ACTIVE[3] += 6.0
+ACTIVE[2] -= 4.0
+ACTIVE_STD = (0.01, 0.04)
+ACTIVE_TEMPERATURE = 20.0
 
 
-def _controller(
-    n,
-    std,
-    temperature,
-    smoother="genealogy",
-    threshold=0.0,
-    seed=0,
-    horizon=8,
-    control_horizon=1,
-    jitter=(0.0,) * 6,
-    improved=True,
-):
-    cfg = CapfConfig(
-        num_particles=n,
-        horizon=horizon,
-        control_horizon=control_horizon,
-        smoother=smoother,
-        resample_threshold=threshold,
-        sampling_std_delta_e_rad=std,
-        sampling_std_delta_t=std,
-        temperature=temperature,
-        target_ess_fraction=None,
-        state_jitter=jitter,
+def _repeat(make, x0, horizon, seeds):
+    us = []
+    for seed in seeds:
+        u, info = make(seed).step(x0, np.zeros(horizon + 1), WIND)
+        assert info["fallback"] == 0.0
+        us.append(u)
+    return np.array(us)
+
+
+@pytest.fixture(scope="module")
+def active_posterior():
+    right = posterior_by_quadrature(ACTIVE, ACTIVE_STD, ACTIVE_TEMPERATURE)
+    wrong = posterior_by_quadrature(
+        ACTIVE, ACTIVE_STD, ACTIVE_TEMPERATURE, barrier_scaled_by_temperature=True
     )
-    settings_ = build_capf_settings(cfg, improved, PROBLEM)
-    c = CapfController(
-        settings_,
-        PROBLEM,
-        PRESET.params,
-        np.random.default_rng(seed),
-        cfg.state_jitter,
-        temperature,
-        None,
-    )
-    c.reset(TRIM.control())
-    return c
-
-
-def _posterior_mean_by_quadrature(x0, std, temperature, horizon=8):
-    deck = np.zeros(horizon + 1)
-    grid = np.linspace(-6.0, 6.0, 161)
-    u_prev = TRIM.control()
-    log_p = np.empty((grid.size, grid.size))
-    for a, ne in enumerate(grid):
-        for b, nt in enumerate(grid):
-            j = _held_move_cost(
-                x0,
-                u_prev[0] + std * ne,
-                u_prev[1] + std * nt,
-                u_prev,
-                deck,
-                WIND[0],
-                WIND[1],
-                PRESET.params,
-                PROBLEM,
-                horizon,
-                10.0,
-                10.0,
-                0.1,
-            )
-            log_p[a, b] = -0.5 * (ne * ne + nt * nt) - j / temperature
-    p = np.exp(log_p - log_p.max())
-    p /= p.sum()
-    ue = u_prev[0] + std * grid[:, None]
-    ut = u_prev[1] + std * grid[None, :]
-    mean = np.array([(p * ue).sum(), (p * ut).sum()])
-    sd = np.sqrt(np.array([(p * (ue - mean[0]) ** 2).sum(), (p * (ut - mean[1]) ** 2).sum()]))
-    return mean, sd
+    assert right[2] < 1e-6  # the grid holds the posterior
+    return right, wrong
 
 
 @pytest.mark.parametrize(
-    "smoother, threshold", [("genealogy", 0.0), ("genealogy", 0.5), ("ffbsm", 0.5)]
+    "smoother, threshold, resampling",
+    [
+        ("genealogy", 0.0, "systematic"),
+        ("genealogy", 0.5, "systematic"),
+        ("genealogy", 1.0, "multinomial"),
+        ("ffbsm", 0.5, "systematic"),
+    ],
 )
-def test_capf_mean_equals_the_posterior_mean_by_quadrature(smoother, threshold):
-    """The smoothed weighted mean is the posterior mean of the virtual estimation problem."""
-    x0 = _start()
-    std, temperature = 0.01, 20.0
-    expected, sd = _posterior_mean_by_quadrature(x0, std, temperature)
-    assert expected[0] - TRIM.control()[0] > 2 * sd[0]  # the cost moved the elevator
-    for seed in range(3):
-        c = _controller(20_000, std, temperature, smoother, threshold, seed=seed)
-        u, info = c.step(x0, np.zeros(9), WIND)
-        stderr = sd / np.sqrt(info["ess_first_moves"])
-        assert np.all(np.abs(u - expected) < 5 * stderr + 1e-9), (u, expected, stderr)
+def test_capf_mean_is_the_constraint_aware_posterior_mean(
+    active_posterior, smoother, threshold, resampling
+):
+    """The smoothed weighted mean is the posterior mean of Eqs. 33-35 with the scaling of
+    docs/control.md (cost over lambda, barrier not), found by 2-D quadrature."""
+    (mean, _, _), (wrong, _, _) = active_posterior
+    n = 5000 if smoother == "ffbsm" else 20_000
+    reps = 8
+    us = _repeat(
+        lambda s: make_controller(
+            n, ACTIVE_STD, ACTIVE_TEMPERATURE, smoother, threshold, seed=s, resampling=resampling
+        ),
+        ACTIVE,
+        8,
+        range(reps),
+    )
+    se = us.std(axis=0, ddof=1) / np.sqrt(reps)
+    q = student_t.ppf(0.9995, reps - 1)
+    assert np.all(np.abs(us.mean(axis=0) - mean) < q * se), (us.mean(axis=0), mean, se)
+    # The test can fail: trim (on both channels) and the target with the barrier wrongly
+    # divided by lambda are each many interval widths away.
+    assert np.all(np.abs(mean - TRIM.control()) > 3 * q * se)
+    assert abs(mean[0] - wrong[0]) > 3 * q * se[0]
 
 
-def test_capf_approaches_the_lq_optimum_as_temperature_falls():
-    """With a small temperature the posterior mean tends to the cost minimiser (the LQ
-    answer for this nearly linear-quadratic problem near trim), found here by BFGS."""
-    x0 = _start(dh=0.5)
+def test_capf_approaches_the_cost_minimiser_as_temperature_falls():
+    """With a small temperature the posterior mean tends to the minimiser of the same
+    negative log-likelihood, found here by BFGS."""
+    x0 = start_state(dh=0.5)
     deck = np.zeros(9)
     u_prev = TRIM.control()
+    temperature = 1e-3
 
-    def cost(u):
-        return _held_move_cost(
-            x0,
-            u[0],
-            u[1],
-            u_prev,
-            deck,
-            WIND[0],
-            WIND[1],
-            PRESET.params,
-            PROBLEM,
-            8,
-            10.0,
-            10.0,
-            0.1,
-        )
+    def objective(u):
+        return temperature * held_move_neg_log_likelihood(x0, u, u_prev, deck, temperature)
 
-    best = minimize(cost, u_prev, method="BFGS", options={"gtol": 1e-10}).x
-    c = _controller(20_000, 0.05, 1e-3, seed=4)
-    u, _ = c.step(x0, deck, WIND)
+    best = minimize(objective, u_prev, method="BFGS", options={"gtol": 1e-10}).x
+    u, _ = make_controller(20_000, 0.05, temperature, seed=4).step(x0, deck, WIND)
     np.testing.assert_allclose(u, best, atol=2e-3)
     assert np.abs(best - u_prev).max() > 0.01  # a non-trivial answer
 
 
+def test_best_output_is_the_lowest_cost_first_move():
+    """``output = "best"`` returns the first move with the largest smoothed weight; without
+    resampling and with one held move that is the particle of least negative log-likelihood,
+    recomputed here by rolling each move out directly."""
+    x0 = start_state(dh=1.0)
+    temperature = 50.0
+    c = make_controller(64, 0.02, temperature, threshold=0.0, seed=11, output="best")
+    u, _ = c.step(x0, np.zeros(9), WIND)
+    moves = c._UC[1]
+    nll = [
+        held_move_neg_log_likelihood(x0, m, TRIM.control(), np.zeros(9), temperature) for m in moves
+    ]
+    np.testing.assert_array_equal(u, moves[int(np.argmin(nll))])
+    mean, _ = make_controller(64, 0.02, temperature, threshold=0.0, seed=11).step(
+        x0, np.zeros(9), WIND
+    )
+    assert np.abs(mean - u).max() > 1e-4  # "best" is not the mean
+
+
 def test_ffbsm_equals_genealogy_without_jitter_for_one_held_move():
-    x0 = _start()
-    a = _controller(200, 0.02, 0.5, "genealogy", 0.5, seed=7)
-    b = _controller(200, 0.02, 0.5, "ffbsm", 0.5, seed=7)
-    ua, _ = a.step(x0, np.zeros(9), WIND)
+    x0 = start_state()
+    a = make_controller(200, 0.02, 0.5, "genealogy", 0.5, seed=7)
+    b = make_controller(200, 0.02, 0.5, "ffbsm", 0.5, seed=7)
+    ua, ia = a.step(x0, np.zeros(9), WIND)
     ub, _ = b.step(x0, np.zeros(9), WIND)
+    assert ia["num_resamples"] > 0  # the case where the two could differ
     np.testing.assert_allclose(ua, ub, rtol=1e-10, atol=1e-12)
 
 
-def test_ffbsm_with_jitter_and_moves_per_step_runs_and_is_finite():
-    x0 = _start()
-    c = _controller(
-        100,
-        0.02,
-        0.5,
-        "ffbsm",
-        0.5,
-        horizon=10,
-        control_horizon=10,
-        jitter=(0.01, 0.01, 0.01, 0.01, 1e-4, 1e-3),
-    )
-    u, info = c.step(x0, np.zeros(11), WIND)
-    assert np.all(np.isfinite(u)) and info["fallback"] == 0.0
-    assert 1.0 <= info["ess_first_moves"] <= 100.0
-
-
 def test_same_seed_same_control():
-    x0 = _start()
-    u1, _ = _controller(64, 0.02, 0.5, seed=3).step(x0, np.zeros(9), WIND)
-    u2, _ = _controller(64, 0.02, 0.5, seed=3).step(x0, np.zeros(9), WIND)
+    x0 = start_state()
+    u1, _ = make_controller(64, 0.02, 0.5, seed=3).step(x0, np.zeros(9), WIND)
+    u2, _ = make_controller(64, 0.02, 0.5, seed=3).step(x0, np.zeros(9), WIND)
+    u3, _ = make_controller(64, 0.02, 0.5, seed=4).step(x0, np.zeros(9), WIND)
     assert np.array_equal(u1, u2)
+    assert not np.array_equal(u1, u3)
+
+
+def _in_set(moves, previous):
+    """Per-particle membership of the box-and-increment set (Eqs. 13-14), elementwise."""
+    p = PROBLEM
+    e, t = moves[..., 0], moves[..., 1]
+    return (
+        (p.delta_e_min <= e)
+        & (e <= p.delta_e_max)
+        & (p.delta_t_min <= t)
+        & (t <= p.delta_t_max)
+        & (np.abs(e - previous[..., 0]) <= p.delta_e_step_max + 1e-12)
+        & (np.abs(t - previous[..., 1]) <= p.delta_t_step_max + 1e-12)
+    )
+
+
+@pytest.mark.parametrize("control_horizon", [1, 6])
+def test_improved_projects_every_particle_and_traditional_does_not(control_horizon):
+    """Hybrid constraints (Eq. 36): every particle's move of the improved method lies in the
+    box-and-increment set of its parent's move; the traditional method's particles (soft
+    input constraints) leave it. A wide sampling std makes most raw draws infeasible."""
+    x0 = start_state()
+    u_prev = np.array([0.9, 0.95])  # near the elevator and throttle limits
+    for improved in (True, False):
+        c = make_controller(
+            400, 0.4, 1e6, threshold=0.5, seed=5, horizon=6, control_horizon=control_horizon,
+            improved=improved,
+        )  # fmt: skip
+        c.reset(u_prev)
+        c.step(x0, np.zeros(7), WIND)
+        ok = []
+        for t in range(1, control_horizon + 1):
+            parents = c._PAR[t]
+            previous = np.broadcast_to(u_prev, (400, 2)) if t == 1 else c._UC[t - 1][parents]
+            ok.append(_in_set(c._UC[t], previous))
+        ok = np.array(ok)
+        if improved:
+            assert ok.all()
+            # ... and they are the projections of the raw draws, not some other point.
+            raw, prev1 = c._UR[1], np.broadcast_to(u_prev, (400, 2))
+            projected = np.array(
+                [
+                    project_control(r[0], r[1], p[0], p[1], PROBLEM)
+                    for r, p in zip(raw, prev1, strict=True)
+                ]
+            )
+            np.testing.assert_array_equal(c._UC[1], projected)
+        else:
+            assert ok.mean() < 0.5
+
+
+def test_prior_centres_incremental_versus_trim():
+    """With flat weights (huge temperature) the first moves are the prior draws: centred on
+    the last applied control for the improved method (Eqs. 30-32), on trim for the
+    traditional one, with the configured spread."""
+    x0 = start_state()
+    u_prev = TRIM.control() + np.array([0.05, -0.1])
+    std = np.array([0.01, 0.02])
+    n = 4000
+    for improved, centre in ((True, u_prev), (False, TRIM.control())):
+        c = make_controller(n, std, 1e9, seed=2, improved=improved)
+        c.reset(u_prev)
+        c.step(x0, np.zeros(9), WIND)
+        draws = c._UR[1]
+        assert np.all(np.abs(draws.mean(axis=0) - centre) < 5 * std / np.sqrt(n))
+        assert np.all(np.abs(draws.std(axis=0) / std - 1.0) < 0.06)
+
+
+@pytest.mark.parametrize(
+    "resampling, expected_fraction", [("systematic", 1.0), ("multinomial", None)]
+)
+def test_resampling_scheme_inside_the_capf(resampling, expected_fraction):
+    """Flat weights and resampling at every step (threshold 1): systematic resampling keeps
+    every particle once, multinomial keeps a fraction 1 - (1 - 1/N)^N ~ 1 - 1/e after one
+    step and fewer after each further step (a distinct-ancestor count known in closed form
+    for one step)."""
+    n = 2000
+    x0 = start_state()
+    c = make_controller(n, 0.01, 1e9, threshold=1.0, seed=9, horizon=2, resampling=resampling)
+    _, info = c.step(x0, np.zeros(3), WIND)
+    assert info["num_resamples"] == 1
+    surviving = np.unique(c._RES[1]).size / n
+    if expected_fraction is not None:
+        assert surviving == expected_fraction
+    else:
+        p = 1 - (1 - 1 / n) ** n
+        assert abs(surviving - p) < 4 * np.sqrt(p * (1 - p) / n) + 0.01
+
+
+def test_temperature_adaptation_reaches_the_target_ess():
+    """Started 10^6 too cold (ESS ~ 1), the adapted temperature brings the first-move ESS
+    fraction to the 20 % target within 20 steps: afterwards the median fraction is within a
+    factor 1.5 of it (one step's ESS with N = 200 scatters by a factor ~2 either way)."""
+    x0 = start_state(dh=2.0)
+    target = 0.2
+    c = make_controller(200, 0.01, 1e-6, seed=1, target_ess_fraction=target)
+    fractions = []
+    for _ in range(40):
+        c.u_prev = TRIM.control()  # the same problem every step (reset would reset lambda)
+        _, info = c.step(x0, np.zeros(9), WIND)
+        fractions.append(info["ess_first_moves"] / 200)
+    fractions = np.array(fractions)
+    assert fractions[0] < 0.05
+    assert target / 1.5 < np.median(fractions[20:]) < target * 1.5, fractions
 
 
 @given(
@@ -220,10 +268,10 @@ def test_capf_controls_never_violate_hard_limits(
 ):
     """Both methods: the improved one by projection, the traditional one (soft input
     constraints) by saturating its estimate on output."""
-    x0 = _start(dh)
+    x0 = start_state(dh)
     x0[5] += dq
     x0[2] += du
-    c = _controller(n, std, 0.5, smoother, 0.5, seed=seed, horizon=horizon, improved=improved)
+    c = make_controller(n, std, 0.5, smoother, 0.5, seed=seed, horizon=horizon, improved=improved)
     c.reset(np.array([de_prev, dt_prev]))
     u, info = c.step(x0, np.zeros(horizon + 1), WIND)
     assert np.all(np.isfinite(u))
@@ -234,9 +282,9 @@ def test_capf_controls_never_violate_hard_limits(
 
 
 def test_infeasible_everything_falls_back_to_previous_control():
-    x0 = _start()
+    x0 = start_state()
     x0[2] = np.nan  # a broken measurement: every particle's cost is non-finite
-    c = _controller(32, 0.02, 0.5)
+    c = make_controller(32, 0.02, 0.5)
     u, info = c.step(x0, np.zeros(9), WIND)
     assert info["fallback"] == 1.0
     np.testing.assert_array_equal(u, TRIM.control())
