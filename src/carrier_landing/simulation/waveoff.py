@@ -1,23 +1,27 @@
 """The wave-off (go-around) monitor and the climb-out law.
 
-Inside ``monitor_range_m`` of the landing point, and outside ``decision_range_m`` (where
-the aircraft is committed), the monitor checks on the measured state and the predicted
+Strictly inside ``monitor_range_m`` of the landing point and strictly outside
+``decision_range_m`` (where the aircraft is committed), while flying towards the ship
+(ground speed above 1 m/s), the monitor checks on the measured state and the predicted
 deck, every control period:
 
 * the extrapolated touchdown error ``|e_h + (h_dot - h_dot_ref) min(t_go, 1 s)|``, with
   ``e_h`` the height error to the deck-compensated glide slope and ``t_go`` the time to
   the landing point, against ``max_predicted_error_m``;
 * the sink rate relative to the deck against ``max_sink_rate_mps``;
-* the angle of attack against the constraint limits tightened by ``alpha_margin_deg``.
+* the angle of attack against the constraint limits tightened by ``alpha_margin_deg``
+  (``alpha_min + margin <= alpha <= alpha_max - margin`` is allowed).
 
 Anywhere on the approach it also watches the flight envelope: a height error to the glide
 slope beyond ``envelope_height_error_m`` or a pitch beyond ``envelope_pitch_deg`` aborts the
 approach the same way (a controller that has lost the aircraft must not be left to fly it
 into the sea or the ramp).
 
-``confirm_steps`` consecutive violations command a wave-off: full throttle and a pitch-up
-to ``climb_pitch_deg`` by a proportional-derivative elevator law around trim, flown for
-``climb_time_s`` before the run ends with status ``wave_off``.
+``confirm_steps`` consecutive violating steps (any rule; one clean step starts the count
+again) command a wave-off: full throttle and a pitch-up to ``climb_pitch_deg`` by a
+proportional-derivative elevator law around trim (:func:`climb_out_command`), flown for
+``climb_time_s`` before the run ends with status ``wave_off``. Once commanded, the monitor
+stays latched and ``reason`` names the rules that fired (``"; "``-separated).
 """
 
 from __future__ import annotations
@@ -77,9 +81,24 @@ class WaveOffMonitor:
         return False
 
 
+# Gains of the climb-out law (rad of elevator per rad of pitch error, per rad/s of pitch rate).
+CLIMB_PITCH_GAIN = 0.8
+CLIMB_RATE_GAIN = 0.02
+
+
 def climb_out_command(measured, problem, climb_pitch_rad: float) -> np.ndarray:
-    """Full throttle; elevator around trim to hold the climb pitch (C_m,de < 0: a negative
-    increment pitches the nose up)."""
+    """Full throttle; elevator around trim to hold the climb pitch:
+    ``delta_e = delta_e_trim + 0.8 (theta - theta_c) + 0.02 q`` (C_m,de < 0: a negative
+    increment pitches the nose up, so both terms oppose the pitch error and rate).
+
+    The rate gain is small on purpose: the paper aircraft's short-period mode is fast
+    (about 47 rad/s at 70 m/s against the 50 Hz control rate) and already well damped by
+    C_m,q, and a rate gain of 0.04-0.05 or more puts the sampled loop into a pitch-rate
+    limit cycle of +-3 rad/s (0.1 did: the climb then reached 22 deg of pitch instead of 8).
+    0.02 keeps a gain margin of about 2 up to the 90 m/s the climb-out reaches.
+    """
     theta, q = measured[4], measured[5]
-    delta_e = problem.delta_e_trim + 0.8 * (theta - climb_pitch_rad) + 0.1 * q
+    delta_e = (
+        problem.delta_e_trim + CLIMB_PITCH_GAIN * (theta - climb_pitch_rad) + CLIMB_RATE_GAIN * q
+    )
     return np.array([delta_e, problem.delta_t_max])
