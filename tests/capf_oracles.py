@@ -19,7 +19,7 @@ from carrier_landing.aircraft.integrate import rk4_tuple
 from carrier_landing.aircraft.parameters import get_preset
 from carrier_landing.aircraft.trim import trim
 from carrier_landing.config import CapfConfig, ScenarioConfig
-from carrier_landing.control.capf import CapfController, barrier_square, build_capf_settings
+from carrier_landing.control.capf import CapfController, build_capf_settings
 from carrier_landing.control.problem import build_problem, stage_cost_and_margins
 
 PRESET = get_preset("paper")
@@ -28,6 +28,16 @@ TRIM = trim(PRESET.params, 69.69, -3.5, LIMITS)
 PROBLEM = build_problem(ScenarioConfig().controller, PRESET, TRIM, LIMITS, 0.02)
 WIND = (-11.0, 0.3)
 BARRIER = (10.0, 10.0, 0.1)  # alpha, beta, sigma_eta: the CapfConfig defaults
+
+
+@njit(cache=True)
+def barrier_square(g, alpha, beta):
+    """``phi(g)^2`` of the paper's Eq. 33, ``phi = ln(1 + exp(beta g)) / alpha``, written here
+    without the kernel's shortcut (it sets ``phi^2`` to 0 below ``beta g = -8``, a change of
+    less than 1.2e-7 / alpha^2 that no test here can see)."""
+    z = beta * g
+    phi = (max(z, 0.0) + np.log1p(np.exp(-abs(z)))) / alpha
+    return phi * phi
 
 
 def start_state(dh=1.0):
