@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -15,18 +16,15 @@ import pytest
 from typer.testing import CliRunner
 
 from carrier_landing.campaign.campaign import run_campaign
-from carrier_landing.campaign.runner import run_seed
+from carrier_landing.campaign.runner import TIMING_FIELDS, run_seed
 from carrier_landing.campaign.stats import bootstrap_mean_interval, wilson_interval
 from carrier_landing.cli import app
 from carrier_landing.config import ScenarioConfig, with_overrides
+from carrier_landing.errors import ConfigError
+from carrier_landing.simulation.closed_loop import STATUSES
 
-TIMING = [
-    "step_time_mean_ms",
-    "step_time_p50_ms",
-    "step_time_p95_ms",
-    "step_time_max_ms",
-    "wall_time_s",
-]
+TIMING = list(TIMING_FIELDS)
+CLI = Path(sys.executable).parent / "carrier-landing"  # the installed command
 
 
 def _scenario():
@@ -119,54 +117,96 @@ def test_campaign_runs_on_a_real_local_cluster(tmp_path):
     assert len(_rows(tmp_path / "c")) == 4
 
 
-def test_sigkill_mid_campaign_then_resume_gives_the_uninterrupted_rows(tmp_path):
-    args = [
-        "campaign",
-        "--controllers",
-        "capf-improved,capf",
-        "--winds",
-        "light,moderate",
-        "--runs",
-        "6",
-        "--seed",
-        "3",
-        "--workers",
-        "0",
-    ]
-    reference = tmp_path / "reference"
+KILL_ARGS = [
+    "campaign",
+    "--controllers",
+    "capf-improved,capf",
+    "--winds",
+    "light,moderate",
+    "--runs",
+    "6",
+    "--seed",
+    "3",
+]
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    """The rows of the campaign of ``KILL_ARGS``, run serially without interruption."""
+    directory = tmp_path_factory.mktemp("uninterrupted")
+    reference = directory / "reference"
     result = CliRunner().invoke(
-        app, [*args, "--out", str(reference), "--config", str(_config(tmp_path))]
+        app,
+        [
+            *KILL_ARGS,
+            "--workers",
+            "0",
+            "--out",
+            str(reference),
+            "--config",
+            str(_config(directory)),
+        ],
     )
     assert result.exit_code == 0, result.output
+    return _rows(reference)
+
+
+def _kill_mid_campaign(cmd: list[str], runs_dir: Path, at_least: int) -> int:
+    """Start ``cmd``, SIGKILL it once ``at_least`` runs are on disk; the runs on disk."""
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            if runs_dir.exists() and len(list(runs_dir.glob("*.parquet"))) >= at_least:
+                break
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    finally:
+        try:  # the worker processes it leaves behind, in its own process group
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    return len(list(runs_dir.glob("*.parquet")))
+
+
+def test_sigkill_mid_campaign_then_resume_gives_the_uninterrupted_rows(tmp_path, uninterrupted):
+    args = [*KILL_ARGS, "--workers", "0"]
     killed = tmp_path / "killed"
-    cmd = [
-        sys.executable,
-        "-m",
-        "carrier_landing.cli",
-        *args,
-        "--out",
-        str(killed),
-        "--config",
-        str(_config(tmp_path)),
-    ]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    cmd = [str(CLI), *args, "--out", str(killed), "--config", str(_config(tmp_path))]
     runs_dir = killed / "runs"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        if runs_dir.exists() and len(list(runs_dir.glob("*.parquet"))) >= 5:
-            break
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    partial = len(list(runs_dir.glob("*.parquet")))
+    partial = _kill_mid_campaign(cmd, runs_dir, 5)
     assert 5 <= partial < 24
     result = CliRunner().invoke(
         app, [*args, "--out", str(killed), "--config", str(_config(tmp_path))]
     )
     assert result.exit_code == 0, result.output
     assert f"{partial} already done" in result.output
-    pd.testing.assert_frame_equal(_rows(killed), _rows(reference))
+    pd.testing.assert_frame_equal(_rows(killed), uninterrupted)
     assert not list(runs_dir.glob(".*tmp"))  # no half-written file is left behind
+
+
+def test_sigkill_of_the_dask_client_then_resume_gives_the_uninterrupted_serial_rows(tmp_path):
+    """The client (which holds the scheduler and writes the runs) dies mid-campaign with
+    two LocalCluster workers; a Dask resume ends with the rows of a serial campaign."""
+    common = dict(controllers=["capf-improved"], winds=["calm"], runs=6, seed=8)
+    run_campaign(_scenario(), out=tmp_path / "serial", log=lambda _: None, **common)
+    args = ["campaign", "--controllers", "capf-improved", "--winds", "calm", "--runs", "6"]
+    args += ["--seed", "8", "--workers", "2", "--config", str(_config(tmp_path))]
+    killed = tmp_path / "killed"
+    runs_dir = killed / "runs"
+    partial = _kill_mid_campaign([str(CLI), *args, "--out", str(killed)], runs_dir, 2)
+    assert 2 <= partial < 6
+    resumed = subprocess.run(
+        [str(CLI), *args, "--out", str(killed)], capture_output=True, text=True, timeout=300
+    )
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{partial} already done" in resumed.stdout
+    assert "(dask)" in resumed.stdout
+    pd.testing.assert_frame_equal(_rows(killed), _rows(tmp_path / "serial"))
+    assert not list(killed.rglob(".*.tmp"))
 
 
 def _config(tmp_path):
@@ -261,3 +301,123 @@ def test_run_files_share_one_schema_so_the_folder_reads_as_one_table(tmp_path):
     assert np.isnan(frame.sort_values("run")["landing_error_m"].iloc[1])
     with pytest.raises(ValueError, match="schema"):
         store.write({"controller": "capf", "wind": "light", "run": 2, "bogus": 1})
+
+
+@pytest.mark.parametrize(
+    "toml, fragments, existing",
+    [
+        ("[actuators]\ndelta_t_max = 0.5\n", ["actuators", "delta_t", "[0.0, 0.5]"], False),
+        (
+            "[environment.airwake]\ntable_file = 'no_such_table.csv'\n",
+            ["environment.airwake.table_file", "no_such_table.csv"],
+            True,
+        ),
+    ],
+)
+def test_campaign_setup_errors_are_found_before_anything_is_written(
+    tmp_path, toml, fragments, existing
+):
+    """An infeasible trim or a missing air-wake table is one message and exit code 2,
+    before the first run: no campaign.json, no runs/ folder, no report."""
+    config = tmp_path / "bad.toml"
+    config.write_text("initial_x_m = -250.0\n" + toml)
+    out = tmp_path / "campaign"
+    if existing:
+        out.mkdir()
+    cmd = [str(CLI), "campaign", "--controllers", "capf", "--winds", "light,severe"]
+    cmd += ["--runs", "2", "--seed", "1", "--workers", "0"]
+    cmd += ["--config", str(config), "--out", str(out)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    for fragment in fragments:
+        assert fragment in proc.stderr
+    assert "Traceback" not in proc.stderr
+    if existing:
+        assert list(out.iterdir()) == []
+    else:
+        assert not out.exists()
+
+
+def test_a_controller_that_cannot_be_built_is_refused_before_anything_is_written(tmp_path):
+    with pytest.raises(ConfigError, match="'pid'"):
+        run_campaign(_scenario(), ["capf", "pid"], ["light"], 1, 1, tmp_path / "c")
+    assert not (tmp_path / "c").exists()
+
+
+INJECT = """
+import sys
+
+import carrier_landing.simulation.closed_loop as closed_loop
+from carrier_landing.campaign.runner import run_seed
+
+real = closed_loop.simulate
+bad_seed = run_seed({seed}, {wind!r}, {run})
+
+
+def simulate(scenario, seed, controller=None, progress=None):
+    if seed == bad_seed and controller == {controller!r}:
+        raise RuntimeError("injected failure")
+    return real(scenario, seed, controller, progress)
+
+
+closed_loop.simulate = simulate
+"""
+
+
+def test_an_unexpected_exception_in_one_run_is_status_error_and_the_others_go_on(
+    tmp_path, monkeypatch
+):
+    import carrier_landing.simulation.closed_loop as closed_loop
+
+    real = closed_loop.simulate
+    bad_seed = run_seed(5, "light", 0)
+
+    def simulate(scenario, seed, controller=None, progress=None):
+        if seed == bad_seed and controller == "capf-improved":
+            raise RuntimeError("injected failure")
+        return real(scenario, seed, controller, progress)
+
+    monkeypatch.setattr(closed_loop, "simulate", simulate)
+    log: list[str] = []
+    common = dict(controllers=["capf-improved", "capf"], winds=["light"], runs=2, seed=5)
+    result = run_campaign(_scenario(), out=tmp_path, log=log.append, **common)
+    assert result["runs_done"] == 4 and result["errors"] == 1
+    rows = pd.read_parquet(tmp_path / "runs").set_index(["controller", "run"]).sort_index()
+    bad = rows.loc[("capf-improved", 0)]
+    assert bad["status"] == "error"
+    assert bad["error"] == "RuntimeError: injected failure"
+    assert bad["traceback"].startswith("Traceback") and "injected failure" in bad["traceback"]
+    others = rows.drop(index=[("capf-improved", 0)])
+    assert set(others["status"]) <= set(STATUSES) - {"error"}
+    assert (others["error"] == "").all()
+    assert len(others) == 3  # the first run raised; the three after it flew
+    table = pd.read_csv(tmp_path / "table4.csv").set_index("controller")
+    assert table.loc["capf-improved", "errors"] == 1 and table.loc["capf", "errors"] == 0
+    assert table.loc["capf-improved", "runs"] == 2
+    assert "1 errors" in log[-1]
+    # Resumed without the fault, the errored run (and only it) is flown again.
+    monkeypatch.undo()
+    result = run_campaign(_scenario(), out=tmp_path, log=lambda _: None, **common)
+    assert result["runs_done"] == 1 and result["errors"] == 0
+
+
+def test_the_campaign_command_exits_1_when_a_run_raised(tmp_path):
+    """The installed command's entry point, with simulate failing for one run."""
+    out = tmp_path / "campaign"
+    args = ["campaign", "--controllers", "capf-improved,capf", "--winds", "calm", "--runs"]
+    args += ["1", "--seed", "2", "--workers", "0", "--out", str(out)]
+    args += ["--config", str(_config(tmp_path))]
+    code = INJECT.format(seed=2, wind="calm", run=0, controller="capf-improved") + (
+        f"from carrier_landing.cli import main\nsys.argv = {[str(CLI), *args]!r}\nmain()\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "1 of 2 runs raised an unexpected error" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    rows = pd.read_parquet(out / "runs").set_index("controller")
+    assert rows.loc["capf-improved", "status"] == "error"
+    assert rows.loc["capf", "status"] != "error"
+    # Without the fault, the same command flies the errored run again and exits 0.
+    proc = subprocess.run([str(CLI), *args], capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "1 already done, 1 to run, 1 of them again after an error" in proc.stdout

@@ -1,10 +1,15 @@
-"""The command line: answers, files written, and clear errors (exit code 2, no traceback)."""
+"""The command line: answers, files written, and clear errors (exit code 2, no traceback).
+
+Error paths run the installed command in a subprocess: typer's CliRunner catches every
+exception, so a traceback could never show in its output.
+"""
 
 from __future__ import annotations
 
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -14,6 +19,11 @@ from carrier_landing.cli import app
 from carrier_landing.environment.disturbances import COLUMNS
 
 runner = CliRunner()
+CLI = Path(sys.executable).parent / "carrier-landing"  # the installed command
+
+
+def _run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([str(CLI), *args], capture_output=True, text=True, timeout=180, cwd=cwd)
 
 
 def test_trim_json():
@@ -29,10 +39,11 @@ def test_trim_json():
 
 
 def test_trim_infeasible_is_exit_2_with_message():
-    result = runner.invoke(app, ["trim", "--speed", "110"])
-    assert result.exit_code == 2
-    assert "no trim within the actuator limits" in result.output
-    assert "Traceback" not in result.output
+    proc = _run("trim", "--speed", "110")
+    assert proc.returncode == 2, proc.stderr
+    assert "no trim within the actuator limits" in proc.stderr
+    assert "delta_t" in proc.stderr  # the actuator that cannot hold the trim
+    assert "Traceback" not in proc.stderr
 
 
 def test_disturbances_writes_parquet_and_figures(tmp_path):
@@ -84,11 +95,31 @@ def test_bad_input_exit_2_and_nothing_written(tmp_path, args, fragment):
     args = [str(tmp_path / "out") if a == "OUT" else a for a in args]
     args = [str(file_path) if a == "FILE" else a for a in args]
     args = [str(tmp_path / a) if a.endswith(".toml") else a for a in args]
-    result = runner.invoke(app, args)
-    assert result.exit_code == 2, result.output
-    assert fragment in result.output
-    assert "Traceback" not in result.output
-    assert not (tmp_path / "out").exists()
+    proc = _run(*args, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert fragment in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]  # nothing written
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_simulate_error_after_the_folder_is_made_leaves_nothing_behind(tmp_path, existing):
+    """The trim (infeasible for the configured throttle limit: the paper aircraft needs
+    delta_t = 0.71 on the -3.5 deg glide) fails after the --out folder is prepared."""
+    config = tmp_path / "limits.toml"
+    config.write_text("[actuators]\ndelta_t_max = 0.5\n")
+    out = tmp_path / "new" / "sim"
+    if existing:
+        out.mkdir(parents=True)
+        (out / "notes.txt").write_text("mine")
+    proc = _run("simulate", "--seed", "1", "--config", str(config), "--out", str(out), "--no-plots")
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "delta_t" in proc.stderr and "0.5" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    if existing:
+        assert [p.name for p in out.iterdir()] == ["notes.txt"]
+    else:
+        assert not (tmp_path / "new").exists()
 
 
 def test_glide_in_still_air_tracks_the_slope(tmp_path):

@@ -1,0 +1,244 @@
+"""Table 4 statistics against answers computed by hand: means and sample deviations over
+landings, Wilson bounds from the formula, counts, and paired differences whose mean is
+known by construction and whose interval is checked against the normal theory."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from carrier_landing.campaign.report import table4
+from carrier_landing.campaign.stats import bootstrap_mean_interval, wilson_interval
+
+Z95 = 1.959963984540054  # the 97.5 % point of the standard normal
+
+
+def _wilson_by_hand(k: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """E. B. Wilson (1927): centre (p + z^2/2n)/(1 + z^2/n), half-width
+    z sqrt(p(1-p)/n + z^2/4n^2)/(1 + z^2/n)."""
+    p = k / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return centre - half, centre + half
+
+
+def _standardised(values: np.ndarray) -> np.ndarray:
+    """Shifted and scaled to sample mean 0 and sample standard deviation 1 exactly."""
+    values = values - values.mean()
+    return values / values.std(ddof=1)
+
+
+def _row(controller, wind, run, status, landing_error, rmse):
+    return {
+        "controller": controller,
+        "wind": wind,
+        "run": run,
+        "status": status,
+        "landing_error_m": landing_error,
+        "rmse_m": rmse,
+        "step_time_mean_ms": 1.0,
+        "step_time_p95_ms": 2.0,
+    }
+
+
+NAN = float("nan")
+N_SEVERE = 400
+DIFF_MEAN, DIFF_SD = 0.02, 0.01
+REF_MEAN, REF_SD = 0.1, 0.03
+
+
+def _runs() -> pd.DataFrame:
+    rows = []
+    # Light wind, 6 runs per controller. Binary fractions keep the arithmetic exact.
+    # capf-improved: runs 0-3 land; run 4 crashes (its huge error and RMSE must not count);
+    # run 5 raised (status error: out of every statistic, success rate included).
+    ref_le = [0.125, 0.25, 0.375, 0.5, 5.0, NAN]
+    ref_rmse = [0.0625, 0.1875, 0.125, 0.25, 9.0, NAN]
+    ref_status = ["landed"] * 4 + ["crashed", "error"]
+    # capf: run 2 waves off; the others land. Both landed on runs 0, 1, 3 only, where capf
+    # is exactly 0.0625 m worse: the paired difference is 0.0625 m with no spread at all.
+    capf_le = [0.1875, 0.3125, NAN, 0.5625, 0.5, 0.75]
+    capf_rmse = [0.25, 0.25, NAN, 0.5, 0.5, 0.5]
+    capf_status = ["landed", "landed", "wave_off", "landed", "landed", "landed"]
+    for r in range(6):
+        rows.append(_row("capf-improved", "light", r, ref_status[r], ref_le[r], ref_rmse[r]))
+        rows.append(_row("capf", "light", r, capf_status[r], capf_le[r], capf_rmse[r]))
+    # Severe wind: 400 runs where both land, built to a known sample mean and deviation,
+    # plus run 400 (only capf-improved lands) and run 401 (capf-improved raised, capf lands).
+    rng = np.random.default_rng(7)
+    ref = REF_MEAN + REF_SD * _standardised(rng.normal(size=N_SEVERE))
+    diff = DIFF_MEAN + DIFF_SD * _standardised(rng.normal(size=N_SEVERE))
+    for r in range(N_SEVERE):
+        rows.append(_row("capf-improved", "severe", r, "landed", ref[r], 0.1))
+        rows.append(_row("capf", "severe", r, "landed", ref[r] + diff[r], 0.2))
+    rows.append(_row("capf-improved", "severe", 400, "landed", REF_MEAN, 0.1))
+    rows.append(_row("capf", "severe", 400, "crashed", 3.0, 4.0))
+    rows.append(_row("capf-improved", "severe", 401, "error", NAN, NAN))
+    rows.append(_row("capf", "severe", 401, "landed", 0.3, 0.2))
+    return pd.DataFrame(rows), ref + diff
+
+
+def _cell(table, controller, wind):
+    row = table[(table["controller"] == controller) & (table["wind"] == wind)]
+    assert len(row) == 1
+    return row.iloc[0]
+
+
+def test_table4_light_wind_by_hand():
+    runs, _ = _runs()
+    table = table4(runs)
+    assert list(table[["wind", "controller"]].itertuples(index=False, name=None)) == [
+        ("light", "capf"),
+        ("light", "capf-improved"),
+        ("severe", "capf"),
+        ("severe", "capf-improved"),
+    ]
+
+    ref = _cell(table, "capf-improved", "light")
+    assert (ref["runs"], ref["errors"], ref["crashes"], ref["wave_offs"]) == (6, 1, 1, 0)
+    # Over the 4 landings: mean 0.3125, sample sd sqrt(sum (x - m)^2 / 3).
+    assert ref["landing_error_mean_m"] == pytest.approx(0.3125, rel=1e-12)
+    sd = math.sqrt((0.1875**2 + 0.0625**2 + 0.0625**2 + 0.1875**2) / 3)
+    assert ref["landing_error_std_m"] == pytest.approx(sd, rel=1e-12)
+    assert ref["rmse_mean_m"] == pytest.approx((0.0625 + 0.1875 + 0.125 + 0.25) / 4, rel=1e-12)
+    # 4 landings in 5 runs that did not raise.
+    assert ref["success_rate"] == pytest.approx(0.8, rel=1e-12)
+    low, high = _wilson_by_hand(4, 5)
+    assert (ref["success_ci_low"], ref["success_ci_high"]) == pytest.approx((low, high), 1e-9)
+    assert np.isnan(ref["diff_pairs"]) and np.isnan(ref["landing_error_diff_vs_capf_improved_m"])
+
+    capf = _cell(table, "capf", "light")
+    assert (capf["runs"], capf["errors"], capf["crashes"], capf["wave_offs"]) == (6, 0, 0, 1)
+    le = [0.1875, 0.3125, 0.5625, 0.5, 0.75]
+    assert capf["landing_error_mean_m"] == pytest.approx(sum(le) / 5, rel=1e-12)
+    assert capf["rmse_mean_m"] == pytest.approx((0.25 + 0.25 + 0.5 + 0.5 + 0.5) / 5, rel=1e-12)
+    assert capf["success_rate"] == pytest.approx(5 / 6, rel=1e-12)
+    low, high = _wilson_by_hand(5, 6)
+    assert (capf["success_ci_low"], capf["success_ci_high"]) == pytest.approx((low, high), 1e-9)
+    assert (capf["paper_landing_error_m"], capf["paper_rmse_m"]) == (0.046, 0.0384)
+    # Pairs where both landed: runs 0, 1, 3, each exactly +0.0625 m.
+    assert capf["diff_pairs"] == 3
+    diff = (
+        capf["landing_error_diff_vs_capf_improved_m"],
+        capf["diff_ci_low_m"],
+        capf["diff_ci_high_m"],
+    )
+    assert diff == (0.0625, 0.0625, 0.0625)
+
+
+def test_table4_severe_wind_paired_difference_matches_the_normal_theory():
+    runs, capf_values = _runs()
+    table = table4(runs, seed=3)
+
+    ref = _cell(table, "capf-improved", "severe")
+    assert (ref["runs"], ref["errors"], ref["crashes"]) == (402, 1, 0)
+    # 400 values of mean 0.1 and sd 0.03 plus one 0.1: mean 0.1, sd 0.03 sqrt(399/400).
+    assert ref["landing_error_mean_m"] == pytest.approx(REF_MEAN, rel=1e-12)
+    assert ref["landing_error_std_m"] == pytest.approx(REF_SD * math.sqrt(399 / 400), rel=1e-9)
+    assert ref["success_rate"] == 1.0
+    low, high = _wilson_by_hand(401, 401)
+    assert (ref["success_ci_low"], ref["success_ci_high"]) == pytest.approx((low, high), 1e-9)
+
+    capf = _cell(table, "capf", "severe")
+    assert (capf["runs"], capf["errors"], capf["crashes"]) == (402, 0, 1)
+    landed = np.append(capf_values, 0.3)
+    mean = math.fsum(landed) / 401
+    sd = math.sqrt(math.fsum((landed - mean) ** 2) / 400)
+    assert capf["landing_error_mean_m"] == pytest.approx(mean, rel=1e-12)
+    assert capf["landing_error_std_m"] == pytest.approx(sd, rel=1e-9)
+    assert capf["rmse_mean_m"] == pytest.approx(0.2, rel=1e-12)
+    assert capf["success_rate"] == pytest.approx(401 / 402, rel=1e-12)
+    low, high = _wilson_by_hand(401, 402)
+    assert (capf["success_ci_low"], capf["success_ci_high"]) == pytest.approx((low, high), 1e-9)
+
+    # Runs 0-399 pair up (400: capf crashed; 401: capf-improved raised). Their differences
+    # have sample mean 0.02 and sd 0.01 by construction; the 95 % interval of the mean of
+    # 400 normal values is 0.02 +/- 1.96 * 0.01 / 20, and the bootstrap should agree within
+    # 10 % of that half-width (its Monte Carlo error with 4000 resamples is about 2 %).
+    assert capf["diff_pairs"] == N_SEVERE
+    assert capf["landing_error_diff_vs_capf_improved_m"] == pytest.approx(DIFF_MEAN, rel=1e-9)
+    half = Z95 * DIFF_SD / math.sqrt(N_SEVERE)
+    assert capf["diff_ci_low_m"] == pytest.approx(DIFF_MEAN - half, abs=0.1 * half)
+    assert capf["diff_ci_high_m"] == pytest.approx(DIFF_MEAN + half, abs=0.1 * half)
+
+
+def test_table4_cell_where_every_run_raised_has_no_success_rate():
+    runs = pd.DataFrame([_row("capf", "calm", r, "error", NAN, NAN) for r in range(3)])
+    row = table4(runs).iloc[0]
+    assert (row["runs"], row["errors"]) == (3, 3)
+    assert np.isnan(row["success_rate"]) and np.isnan(row["success_ci_low"])
+    assert np.isnan(row["landing_error_mean_m"]) and np.isnan(row["rmse_mean_m"])
+
+
+def test_wilson_interval_against_the_formula_over_many_counts():
+    for n in (1, 2, 7, 30, 263):
+        for k in range(0, n + 1, max(1, n // 7)):
+            low, high = _wilson_by_hand(k, n)
+            assert wilson_interval(k, n) == pytest.approx((max(0.0, low), min(1.0, high)), 1e-9)
+    # 90 %: z = 1.6448536.
+    assert wilson_interval(81, 263, 0.90) == pytest.approx(_wilson_by_hand(81, 263, 1.6448536))
+    assert all(np.isnan(wilson_interval(0, 0)))
+
+
+@pytest.mark.parametrize(
+    "values, expected",
+    [
+        ([], (NAN, NAN, NAN)),
+        ([0.3], (0.3, NAN, NAN)),
+        ([NAN, 0.3, np.inf], (0.3, NAN, NAN)),  # non-finite values are dropped first
+        ([0.1, 0.1, 0.1, 0.1], (0.1, 0.1, 0.1)),
+    ],
+)
+def test_bootstrap_degenerate_samples_give_the_documented_answer_without_warnings(values, expected):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = bootstrap_mean_interval(np.array(values, dtype=float), np.random.default_rng(0))
+    np.testing.assert_array_equal(np.array(got), np.array(expected))
+
+
+def test_bootstrap_small_samples_give_finite_ordered_intervals_without_warnings():
+    rng = np.random.default_rng(0)
+    for values in ([0.0, 1.0], [0.0, 0.0, 1.0], [0.0] * 19 + [1.0], [1.0, 2.0, 4.0, 8.0]):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            mean, low, high = bootstrap_mean_interval(np.array(values), rng)
+        assert mean == pytest.approx(np.mean(values))
+        assert min(values) <= low <= mean <= high <= max(values)
+
+
+def _bca_by_the_book(values, resamples, rng, level=0.95):
+    """Efron & Tibshirani (1993), eqs. 14.10-14.15: bias correction z0 from the share of
+    bootstrap means below the sample mean, acceleration a from the jackknife, then the
+    quantiles Phi(z0 + (z0 + z_alpha) / (1 - a (z0 + z_alpha))) of the bootstrap means.
+    Also returns the plain percentile interval of the same bootstrap means."""
+    from scipy.stats import norm
+
+    n = values.size
+    means = values[rng.integers(0, n, (resamples, n))].mean(axis=1)
+    z0 = norm.ppf(np.mean(means < values.mean()))
+    jack = (values.sum() - values) / (n - 1)
+    d = jack.mean() - jack
+    a = np.sum(d**3) / (6.0 * np.sum(d**2) ** 1.5)
+    z = norm.ppf([(1 - level) / 2, (1 + level) / 2])
+    bca = np.quantile(means, norm.cdf(z0 + (z0 + z) / (1 - a * (z0 + z))))
+    percentile = np.quantile(means, [(1 - level) / 2, (1 + level) / 2])
+    return bca, percentile
+
+
+def test_bootstrap_interval_is_the_bca_interval_of_the_textbook():
+    """On a skewed sample (25 lognormal values) BCa and the percentile interval differ by
+    far more than the Monte Carlo error, so this tells the two methods apart."""
+    values = np.random.default_rng(3).lognormal(0.0, 1.0, 25)
+    (low, high), (p_low, p_high) = _bca_by_the_book(values, 200_000, np.random.default_rng(9))
+    width = high - low
+    tolerance = 0.04 * width  # Monte Carlo error of 20000 resamples: about 1 % of the width
+    assert abs(p_high - high) > 3 * tolerance  # the test has the power to tell
+    mean, got_low, got_high = bootstrap_mean_interval(values, np.random.default_rng(1), 20_000)
+    assert mean == pytest.approx(values.mean())
+    assert got_low == pytest.approx(low, abs=tolerance)
+    assert got_high == pytest.approx(high, abs=tolerance)
