@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= results/demo
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test test-quick mutation lint bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -18,9 +18,17 @@ demo: $(VENV)/.installed
 	$(BIN)/carrier-landing demo --out $(OUT)
 
 test: $(VENV)/.installed
-	$(BIN)/ruff check src tests benchmarks
-	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks tools
+	$(BIN)/ruff format --check src tests benchmarks tools
 	$(BIN)/python -m pytest -q
+
+test-quick: $(VENV)/.installed
+	$(BIN)/python -m pytest -q -m "not slow"
+
+# Mutation testing (not part of `make test`; hours for every module): MODULES=control/smc.py
+mutation: $(VENV)/.installed
+	$(BIN)/python -m pip install --quiet -e ".[test,mutation]"
+	$(BIN)/python tools/mutation.py $(MODULES)
 
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench_environment.py

@@ -34,6 +34,9 @@ def test_normalize_log_weights_is_softmax_and_logsumexp():
 def test_effective_sample_size_known_values():
     assert effective_sample_size(np.full(10, 0.1)) == pytest.approx(10.0)
     assert effective_sample_size(np.array([1.0, 0.0, 0.0])) == pytest.approx(1.0)
+    assert effective_sample_size(np.array([0.25, 0.75])) == pytest.approx(1.0 / 0.625)
+    # No weight at all: no effective sample (0, not the ESS of a single particle).
+    assert effective_sample_size(np.zeros(4)) == 0.0
 
 
 @pytest.mark.parametrize("scheme", ["systematic", "multinomial"])

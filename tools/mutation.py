@@ -20,8 +20,8 @@ Usage::
 
 Results: ``results/mutation/<module>.sqlite`` (cosmic-ray sessions, resumable: re-running
 continues where it stopped) and ``results/mutation/summary.md`` (score per module and every
-surviving mutant with its diff). Lines marked ``# pragma: no mutate`` are skipped; each such
-line carries the argument for the equivalence of its mutants.
+surviving mutant with its diff). ``docs/testing.md`` argues each surviving mutant that is
+equivalent; lines marked ``# pragma: no mutate`` (whole lines: use sparingly) are skipped.
 """
 
 from __future__ import annotations
@@ -46,11 +46,20 @@ MODULES: dict[str, list[str]] = {
     "campaign/report.py": ["tests/test_report.py", "tests/test_campaign.py"],
     "simulation/waveoff.py": ["tests/test_waveoff.py", "tests/test_robustness.py"],
     "simulation/faults.py": ["tests/test_faults.py", "tests/test_robustness.py"],
-    "control/smc.py": ["tests/test_smc.py", "tests/test_capf.py"],
+    "control/smc.py": ["tests/test_smc.py"],
     "control/problem.py": ["tests/test_problem.py"],
     "guidance/predictors.py": ["tests/test_predictors.py"],
     "control/capf.py": ["tests/test_capf.py", "tests/test_capf_smoothing.py"],
 }
+
+
+# Operators that only make sense on integers (bit shifts, bitwise logic, floor division and
+# modulo replacing float arithmetic): on this float code their mutants are type errors that
+# any test kills, so they cost a test run each and prove nothing.
+EXCLUDED_OPERATORS = [
+    r"core/ReplaceBinaryOperator_.*_(FloorDiv|Mod|RShift|LShift|BitOr|BitAnd|BitXor)$",
+    r"core/ReplaceBinaryOperator_(FloorDiv|Mod|RShift|LShift|BitOr|BitAnd|BitXor)_.*",
+]
 
 
 def _module_name(path: Path, base: Path) -> str:
@@ -138,7 +147,24 @@ def _session(module: str) -> Path:
     return OUT / (module.replace("/", "__").removesuffix(".py") + ".sqlite")
 
 
-def run_module(module: str, timeout_s: float) -> None:
+def _sample(session: Path, fraction: float, seed: int = 2024) -> None:
+    """Keep a random ``fraction`` of the pending mutants (the rest: skipped, 'sampled out')."""
+    import random
+
+    from cosmic_ray.work_db import use_db
+    from cosmic_ray.work_item import WorkerOutcome, WorkResult
+
+    with use_db(str(session)) as db:
+        items = sorted(item.job_id for item in db.pending_work_items)
+        keep = set(random.Random(seed).sample(items, round(fraction * len(items))))
+        for job_id in items:
+            if job_id not in keep:
+                db.set_result(
+                    job_id, WorkResult(output="sampled out", worker_outcome=WorkerOutcome.SKIPPED)
+                )
+
+
+def run_module(module: str, timeout_s: float, sample: float = 1.0) -> None:
     session = _session(module)
     config = OUT / (session.stem + ".toml")
     command = f"{sys.executable} {TREE / 'tools' / 'mutation.py'} --run-tests {module}"
@@ -150,6 +176,8 @@ def run_module(module: str, timeout_s: float) -> None:
         f"test-command = {json.dumps(command)}\n"
         "[cosmic-ray.distributor]\n"
         'name = "local"\n'
+        "[cosmic-ray.filters.operators-filter]\n"
+        f"exclude-operators = {json.dumps(EXCLUDED_OPERATORS)}\n"
     )
     env = _env(TREE)
     bindir = Path(sys.executable).parent
@@ -157,6 +185,10 @@ def run_module(module: str, timeout_s: float) -> None:
         subprocess.run([bindir / "cosmic-ray", "init", config, session], cwd=TREE, env=env,
                        check=True)  # fmt: skip
         subprocess.run([bindir / "cr-filter-pragma", session], cwd=TREE, env=env, check=True)
+        subprocess.run([bindir / "cr-filter-operators", session, config], cwd=TREE, env=env,
+                       check=True)  # fmt: skip
+        if sample < 1.0:
+            _sample(session, sample)
     print(f"mutation: {module}", flush=True)
     subprocess.run([bindir / "cosmic-ray", "exec", config, session], cwd=TREE, env=env,
                    check=True)  # fmt: skip
@@ -212,6 +244,9 @@ def main() -> int:
     parser.add_argument("--run-tests", metavar="MODULE", help="per-mutant test command")
     parser.add_argument("--report", action="store_true", help="summarise the sessions only")
     parser.add_argument("--timeout", type=float, default=600.0, help="seconds per mutant")
+    parser.add_argument(
+        "--sample", type=float, default=1.0, help="fraction of mutants to run (new sessions)"
+    )
     args = parser.parse_args()
     if args.run_tests:
         return run_tests(args.run_tests)
@@ -223,7 +258,7 @@ def main() -> int:
         OUT.mkdir(parents=True, exist_ok=True)
         copy_tree()
         for module in modules:
-            run_module(module, args.timeout)
+            run_module(module, args.timeout, args.sample)
     print(summarise())
     return 0
 
