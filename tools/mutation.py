@@ -3,10 +3,11 @@
 cosmic-ray edits a module on disk, runs a test command and restores the file, once per
 mutant. This script runs it on a *copy* of the working tree (so a mutant never leaks into
 the tree you work in), with the copy's ``src`` first on ``PYTHONPATH`` and a Numba cache
-of its own. Numba checks only a kernel's own file for changes, and kernels inline code
-from other modules (``register_jitable``), so before each mutant's tests the cache entries
-of the mutated module *and of every module that imports it* are deleted; otherwise a mutant
-of, say, ``smc.py`` would silently run the old code compiled into ``capf.py``.
+of its own (one copy per module, so that modules can be mutated in parallel processes).
+Numba checks only a kernel's own file for changes, and kernels inline code from other
+modules (``register_jitable``), so before each mutant's tests the cache entries of the
+mutated module *and of every module that imports it* are deleted; otherwise a mutant of,
+say, ``smc.py`` would silently run the old code compiled into ``capf.py``.
 
 Each module runs only the tests that pin it (``MODULES`` below), with ``-x`` so that a
 killed mutant stops at its first failing test.
@@ -38,7 +39,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = "carrier_landing"
 OUT = ROOT / "results" / "mutation"
-TREE = OUT / "tree"
 
 # Module (under src/carrier_landing) -> the tests that pin it, fastest first.
 MODULES: dict[str, list[str]] = {
@@ -127,18 +127,18 @@ def run_tests(module: str) -> int:
     return subprocess.call(cmd, cwd=tree, env=_env(tree), stdout=subprocess.DEVNULL)
 
 
-def copy_tree() -> None:
+def copy_tree(tree: Path) -> None:
     """A fresh copy of the tracked and untracked (not ignored) files of the working tree."""
     listed = subprocess.run(
         ["git", "ls-files", "-co", "--exclude-standard", "-z"],
         cwd=ROOT, check=True, capture_output=True, text=True,
     ).stdout.split("\0")  # fmt: skip
-    if TREE.exists():
-        shutil.rmtree(TREE)
+    if tree.exists():
+        shutil.rmtree(tree)
     for rel in filter(None, listed):
         src = ROOT / rel
         if src.is_file():
-            dst = TREE / rel
+            dst = tree / rel
             dst.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, dst)
 
@@ -165,9 +165,12 @@ def _sample(session: Path, fraction: float, seed: int = 2024) -> None:
 
 
 def run_module(module: str, timeout_s: float, sample: float = 1.0) -> None:
+    """Mutate ``module`` in a copy of the tree of its own (modules can run in parallel)."""
     session = _session(module)
     config = OUT / (session.stem + ".toml")
-    command = f"{sys.executable} {TREE / 'tools' / 'mutation.py'} --run-tests {module}"
+    tree = OUT / (session.stem + ".tree")
+    copy_tree(tree)
+    command = f"{sys.executable} {tree / 'tools' / 'mutation.py'} --run-tests {module}"
     config.write_text(
         "[cosmic-ray]\n"
         f'module-path = "src/{PACKAGE}/{module}"\n'
@@ -179,18 +182,18 @@ def run_module(module: str, timeout_s: float, sample: float = 1.0) -> None:
         "[cosmic-ray.filters.operators-filter]\n"
         f"exclude-operators = {json.dumps(EXCLUDED_OPERATORS)}\n"
     )
-    env = _env(TREE)
+    env = _env(tree)
     bindir = Path(sys.executable).parent
     if not session.exists():
-        subprocess.run([bindir / "cosmic-ray", "init", config, session], cwd=TREE, env=env,
+        subprocess.run([bindir / "cosmic-ray", "init", config, session], cwd=tree, env=env,
                        check=True)  # fmt: skip
-        subprocess.run([bindir / "cr-filter-pragma", session], cwd=TREE, env=env, check=True)
-        subprocess.run([bindir / "cr-filter-operators", session, config], cwd=TREE, env=env,
+        subprocess.run([bindir / "cr-filter-pragma", session], cwd=tree, env=env, check=True)
+        subprocess.run([bindir / "cr-filter-operators", session, config], cwd=tree, env=env,
                        check=True)  # fmt: skip
         if sample < 1.0:
             _sample(session, sample)
     print(f"mutation: {module}", flush=True)
-    subprocess.run([bindir / "cosmic-ray", "exec", config, session], cwd=TREE, env=env,
+    subprocess.run([bindir / "cosmic-ray", "exec", config, session], cwd=tree, env=env,
                    check=True)  # fmt: skip
 
 
@@ -256,7 +259,6 @@ def main() -> int:
         if unknown:
             parser.error(f"unknown module(s) {unknown}; choose from {', '.join(MODULES)}")
         OUT.mkdir(parents=True, exist_ok=True)
-        copy_tree()
         for module in modules:
             run_module(module, args.timeout, args.sample)
     print(summarise())
