@@ -74,3 +74,27 @@ def test_softplus_barrier_matches_definition(s, alpha, beta):
     assert value >= 0.0
     if s > 0:
         assert value >= beta * s / alpha - 1e-12
+
+
+def test_log_weights_are_shifted_by_their_maximum_wherever_it_stands():
+    """The shift must be the largest finite log-weight, not the last one seen: with the
+    maximum first, a shift by the last value would overflow exp() to inf."""
+    lw = np.array([-999.0, -1000.0, np.nan, -1.0e4])
+    out = np.zeros(4)
+    lse = normalize_log_weights(lw, out)
+    expected = np.array([1.0, math.exp(-1.0), 0.0, 0.0]) / (1.0 + math.exp(-1.0))
+    np.testing.assert_allclose(out, expected, rtol=1e-12, atol=1e-300)
+    assert lse == pytest.approx(-999.0 + math.log1p(math.exp(-1.0)))
+
+
+@pytest.mark.parametrize("scheme", ["systematic", "multinomial"])
+def test_resampling_never_indexes_past_the_last_particle(scheme):
+    """Weights whose running sum stays below the sampling points (round-off, or a sum short
+    of one) must still give ancestors in 0..N-1: the last particle absorbs the remainder."""
+    weights = np.array([0.2, 0.3])  # sums to 0.5: every point above 0.5 is past the end
+    if scheme == "systematic":
+        idx = systematic_resample_array(weights, 0.99, 6)
+    else:
+        idx = multinomial_resample_array(weights, np.array([0.1, 0.4, 0.6, 0.8, 0.95, 0.999]))
+    assert idx.min() >= 0 and idx.max() == 1
+    assert np.all(np.diff(idx) >= 0)
