@@ -44,9 +44,17 @@ def _sample_at(x_m, n, **overrides):
     ],
 )
 def test_periodic_amplitude_matches_formula(x_m, amp_u, amp_w):
-    # theta_s V_WOD (2.22 + 0.0009 X_ft), (4.98 + 0.0018 X_ft) with 0.5 deg and 12.3 m/s.
+    """MIL-F-8785C periodic wake amplitudes theta_s V_WOD (2.22 + 0.0009 X_ft) and
+    theta_s V_WOD (4.98 + 0.0018 X_ft), clipped at 0, with theta_s = 0.5 deg and V_WOD =
+    12.3 m/s (theta_s V_WOD = 0.1073 m/s). The table's values are that formula rounded by
+    hand, e.g. -50 m = -164.0 ft: 0.1073 (2.22 - 0.148) = 0.222, 0.1073 (4.98 - 0.295) =
+    0.503; -750 m = -2460.6 ft: 0.1073 (2.22 - 2.2146) = 0.0006, 0.1073 (4.98 - 4.4291) =
+    0.059."""
     theta_wod = math.radians(0.5) * 12.3
+    x_ft = x_m / 0.3048
     fu, fw = periodic_amplitude_factors(x_m)
+    assert fu == pytest.approx(max(0.0, 2.22 + 0.0009 * x_ft), rel=1e-12, abs=1e-15)
+    assert fw == pytest.approx(max(0.0, 4.98 + 0.0018 * x_ft), rel=1e-12)
     assert theta_wod * fu == pytest.approx(amp_u, abs=0.006)
     assert theta_wod * fw == pytest.approx(amp_w, abs=0.006)
     # The environment's periodic wake reaches that amplitude over a pitch period at fixed X.
@@ -60,6 +68,7 @@ def test_periodic_amplitude_matches_formula(x_m, amp_u, amp_w):
 
 
 def test_amplitude_factors_vanish_at_their_zero_crossings():
+    # 2.22 / 0.0009 = 2466.7 ft and 4.98 / 0.0018 = 2766.7 ft before the ship.
     assert periodic_amplitude_factors(-2467.0 * 0.3048)[0] == pytest.approx(0.0, abs=1e-3)
     assert periodic_amplitude_factors(-2767.0 * 0.3048)[1] == pytest.approx(0.0, abs=1e-3)
     assert periodic_amplitude_factors(-900.0) == (0.0, 0.0)

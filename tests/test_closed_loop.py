@@ -56,32 +56,56 @@ def test_still_air_landing_is_accurate_and_metrics_are_consistent():
     assert abs(sm["touchdown_dispersion_m"]) < 2.0
     # No flare: the relative sink rate is the glide's V sin(3.5 deg) = 4.25 m/s.
     assert sm["sink_rate_mps"] == pytest.approx(69.69 * np.sin(np.radians(3.5)), rel=0.1)
-    # RMSE over the final window recomputed from the trajectory.
+    # RMSE over the final window, recomputed by its definition (docs/landing.md): the
+    # 10 s up to the instant x_d is reached, interpolated between the logged steps.
     d = t.data
-    t_end = d["time_s"].iloc[-1]
-    window = d["time_s"] >= t_end - 10.0 - 0.02
+    x, time_s = d["x_m"].to_numpy(), d["time_s"].to_numpy()
+    j = int(np.argmax(x >= 0.0))
+    t_land = time_s[j - 1] + (0.0 - x[j - 1]) / (x[j] - x[j - 1]) * 0.02
+    window = (time_s >= t_land - 10.0) & (time_s <= t_land)
+    assert window.sum() == j  # the whole 8.6 s approach, without the step past x_d
+    # The height error is to the deck-compensated glide slope h = -x tan(3.5 deg) + z_d.
+    glide = -x * np.tan(np.radians(3.5)) + d["deck_heave_m"].to_numpy()
+    np.testing.assert_allclose(d["height_error_m"], d["h_m"] - glide, rtol=0, atol=1e-9)
     assert sm["rmse_m"] == pytest.approx(
-        np.sqrt(np.mean(d.loc[window, "height_error_m"] ** 2)), rel=0.2
+        np.sqrt(np.mean(d.loc[window, "height_error_m"] ** 2)), rel=1e-12
     )
     assert sm["hard_constraint_violation"] == 0.0
     assert sm["num_steps"] == len(d)
 
 
-def test_statuses_for_broken_configurations():
-    # No elevator authority: the increments are tiny and the elevator is stuck near trim,
-    # the throttle cannot hold the slope -> the run still ends with a status, never raises.
-    s = _short(
-        **{
-            "actuators.delta_t_step_max": 1e-4,
-            "actuators.delta_e_step_max_rad": 1e-4,
-            "initial_condition": "paper",
-            "initial_x_m": None,
-        }
+def test_logged_flight_path_angle_is_the_direction_of_the_logged_motion():
+    """``gamma_rad`` against the chord of each step, ``atan2(dh, dx)`` of the logged
+    positions (independent of how the loop computes gamma from u, w, theta). At constant
+    speed the chord angle is the mean tangent angle over the step, which differs from the
+    mean of the two end values by the trapezoid error ``dt^2 gamma'' / 12``; the RMS
+    mismatch must stay within twice that estimate from the logged second differences. A
+    flight-path angle relative to the air (theta - alpha) misses by the gusts, ~0.08 rad."""
+    d = simulate(_short(), seed=5).data
+    x, h, gamma = d["x_m"].to_numpy(), d["h_m"].to_numpy(), d["gamma_rad"].to_numpy()
+    chord = np.arctan2(np.diff(h), np.diff(x))
+    mismatch = chord - 0.5 * (gamma[1:] + gamma[:-1])
+    trapezoid = np.sqrt(np.mean(np.diff(gamma, 2) ** 2)) / 12.0
+    assert np.sqrt(np.mean(mismatch**2)) < 2.0 * trapezoid
+    assert np.max(np.abs(mismatch)) < 0.01
+    # In still air the inertial and air-relative paths coincide: theta - alpha = gamma.
+    still = simulate(
+        _short(
+            "calm",
+            **{
+                "environment.wind.steady_speed_mps": 0.0,
+                "environment.wind.turbulence": "off",
+                "environment.airwake.enabled": False,
+            },
+        ),
+        seed=5,
+    ).data
+    np.testing.assert_allclose(
+        still["theta_rad"] - still["alpha_rad"], still["gamma_rad"], rtol=0, atol=1e-12
     )
-    t = simulate(s, seed=2)
-    assert t.summary["status"] in {"crashed", "wave_off", "timeout", "diverged"}
 
 
+@pytest.mark.slow
 def test_severe_landing_end_to_end_from_the_cli(tmp_path):
     result = CliRunner().invoke(
         app,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
+from scipy.integrate import quad_vec
 from scipy.signal import welch
 
 from carrier_landing.environment.deck import DeckHeaveModel, simulate_deck
@@ -19,21 +19,48 @@ def test_noise_intensity_gives_quarter_wave_height_std():
         assert np.sqrt(model.stationary_covariance()[0, 0]) == pytest.approx(height / 4.0)
 
 
-def test_exact_discretisation_matches_known_values():
+G, A_DAMP, D_STIFF = 0.6, 0.06, 0.36  # Eq. (3): g, a, d
+
+
+def _expm_closed_form(t):
+    """``expm(A t)`` for ``A = [[0, 1], [-d, -a]]`` (eigenvalues ``-s +- i w``, ``s = a/2``,
+    ``w = sqrt(d - s^2)``): ``e^{-s t} (cos(w t) I + sin(w t) / w (A + s I))``."""
+    s = A_DAMP / 2.0
+    w = np.sqrt(D_STIFF - s**2)
+    a = np.array([[0.0, 1.0], [-D_STIFF, -A_DAMP]])
+    return np.exp(-s * t) * (np.cos(w * t) * np.eye(2) + np.sin(w * t) / w * (a + s * np.eye(2)))
+
+
+@pytest.mark.parametrize("dt", [0.02, 0.5, 3.0])
+def test_exact_discretisation_matches_the_closed_form_and_the_integral(dt):
+    """A_d against the closed-form exponential (not scipy's expm, not Van Loan), Q_d
+    against the defining integral int_0^dt e^{As} B B' e^{A's} ds by adaptive quadrature."""
     a, b = DeckHeaveModel().matrices()
-    a_d, q_d = discretize_exact(a, b, 0.02)
-    np.testing.assert_allclose(a_d, expm(a * 0.02), rtol=1e-12)
-    np.testing.assert_allclose(a_d, [[0.999928, 0.019988], [-0.007196, 0.998729]], atol=2e-6)
-    np.testing.assert_allclose(
-        q_d, [[7.191e-3, -4.573e-4], [-4.573e-4, 2.912e-5]], rtol=2e-3, atol=1e-9
-    )
+    a_d, q_d = discretize_exact(a, b, dt)
+    np.testing.assert_allclose(a_d, _expm_closed_form(dt), rtol=1e-12, atol=1e-15)
+    bb = b @ b.T
+
+    def integrand(s):
+        e = _expm_closed_form(s)
+        return e @ bb @ e.T
+
+    q_ref, _ = quad_vec(integrand, 0.0, dt, epsabs=1e-15, epsrel=1e-12)
+    np.testing.assert_allclose(q_d, q_ref, rtol=1e-9, atol=1e-15)
 
 
 def test_discrete_covariance_is_invariant_under_the_transition():
-    """P = A_d P A_d^T + Q_d for the stationary P (exact discretisation, any dt)."""
+    """P = A_d P A_d^T + Q_d for the stationary P (exact discretisation, any dt).
+
+    P by hand from A P + P A' + B B' = 0 with B = [g, -g a]': the (1,1) entry gives
+    p12 = -g^2 / 2 = -0.18, the (2,2) entry p22 = g^2 (a^2 + d) / (2 a) = 1.0908, and the
+    (1,2) entry p11 = (p22 - a p12 - a g^2) / d = 3.0."""
     a, b = DeckHeaveModel().matrices()
     p = stationary_covariance(a, b)
-    np.testing.assert_allclose(p, [[3.0, -0.18], [-0.18, 1.0908]], atol=1e-3)
+    p12 = -(G**2) / 2.0
+    p22 = G**2 * (A_DAMP**2 + D_STIFF) / (2.0 * A_DAMP)
+    p11 = (p22 - A_DAMP * p12 - A_DAMP * G**2) / D_STIFF
+    np.testing.assert_allclose(p, [[p11, p12], [p12, p22]], rtol=1e-10)
+    assert (p11, p12, p22) == pytest.approx((3.0, -0.18, 1.0908))
     for dt in (0.02, 0.5):
         a_d, q_d = discretize_exact(a, b, dt)
         np.testing.assert_allclose(a_d @ p @ a_d.T + q_d, p, rtol=1e-9, atol=1e-12)

@@ -23,16 +23,22 @@ V = 69.69
 H_M = 135.0
 
 
+# MIL-F-8785C low altitude, by hand (h in ft, base = 0.177 + 0.000823 h):
+#   135 m = 442.9 ft: base 0.5415, L_u = 442.9 / 0.5415^1.2 = 924.7 ft = 281.8 m,
+#                     sigma_u / sigma_w = 0.5415^-0.4 = 1.278;
+#    50 m = 164.0 ft: base 0.3120, L_u = 663.7 ft = 202.3 m, ratio 1.593;
+#    10 m =  32.8 ft: base 0.2040, L_u = 221.0 ft =  67.4 m, ratio 1.889.
 @pytest.mark.parametrize(
     "h_m, l_u, ratio", [(135.0, 281.8, 1.278), (50.0, 202.3, 1.593), (10.0, 67.4, 1.889)]
 )
 def test_low_altitude_scales_match_mil_formulas(h_m, l_u, ratio):
     lu, lv, lw, su, sv, sw = low_altitude_scales(h_m, 10.0)
-    assert lu == pytest.approx(l_u, abs=0.2)
-    assert lv == lu
-    assert lw == pytest.approx(h_m)
-    assert su / sw == pytest.approx(ratio, abs=2e-3)
-    assert sw == pytest.approx(1.0)
+    assert lu == pytest.approx(l_u, abs=0.05)
+    assert lv == lu  # L_v = L_u
+    assert lw == pytest.approx(h_m)  # L_w = h
+    assert su / sw == pytest.approx(ratio, abs=5e-4)
+    assert sv == su  # sigma_v = sigma_u
+    assert sw == pytest.approx(1.0)  # sigma_w = 0.1 W20 with W20 = 10 m/s
 
 
 def test_scales_are_held_below_ten_feet():
@@ -97,8 +103,15 @@ def test_longitudinal_autocorrelation_at_one_time_constant():
 
 
 def test_variance_does_not_depend_on_the_step():
-    """The naive-noise bug makes the variance scale with dt; exact discretisation does not."""
-    su = low_altitude_scales(H_M, 15.0 * KNOT_MPS)[3]
+    """The naive-noise bug makes the variance scale with dt; exact discretisation does not.
+
+    Tolerance: for a record of length T correlated over tau, var(sample variance) =
+    2 sigma^4 tau / T, so the relative standard error of the std is sqrt(tau / (2 T)). With
+    tau_u = L_u / V = 4.0 s and T = 1000 s (dt = 0.01) or 5000 s (dt = 0.05) that is 4.5 %
+    or 2.0 %: 7 % is 1.5 or 3.5 standard errors (tau_w = h / V = 1.9 s: 3.1 % and 1.4 %).
+    A variance proportional to dt would be off by a factor of 5 between the two steps."""
+    _, _, _, su, _, sw = low_altitude_scales(H_M, 15.0 * KNOT_MPS)
     for dt in (0.01, 0.05):
         u, _, w = _turbulence(dt, 100_000, seed=21)
         assert np.std(u) == pytest.approx(su, rel=0.07)
+        assert np.std(w) == pytest.approx(sw, rel=0.07)

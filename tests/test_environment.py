@@ -38,7 +38,8 @@ def test_stepping_equals_path_sampling():
 
 
 def test_common_random_numbers_across_wind_scales():
-    """The same seed gives the same sea shape: heave scales with the wave height only."""
+    """The same seed gives the same sea shape: heave scales with the wave height only
+    (Table 1, WMO Beaufort 2 and 6: probable wave heights 0.2 m and 3 m, a factor of 15)."""
     light = sample_disturbances(_scenario("light"), seed=9)
     severe = sample_disturbances(_scenario("severe"), seed=9)
     np.testing.assert_allclose(severe["deck_heave_m"], 15.0 * light["deck_heave_m"], rtol=1e-9)
@@ -88,9 +89,37 @@ def test_streams_are_independent_and_reproducible():
 
 
 def test_noise_is_chunk_invariant():
-    """Drawing normals in blocks gives the same sequence as one draw (block refills)."""
-    rng1, rng2 = np.random.default_rng(4), np.random.default_rng(4)
-    whole = rng1.standard_normal((5000, 5))
-    parts = np.concatenate([rng2.standard_normal((n, 5)) for n in (1, 2047, 2952)])
-    np.testing.assert_array_equal(whole, parts)
-    assert COL["deck_heave_m"] == 0
+    """The environment draws its noise in blocks (``NOISE_BLOCK`` rows, refilled across
+    calls): a path sampled in chunks of any size, stepped, or after a pre-roll of the deck
+    split differently, meets the same random disturbances as the path sampled at once."""
+    scenario = _scenario()  # severe: turbulence, air wake and deck all random
+    n = 5000
+    x = np.linspace(-900.0, 100.0, n)  # through the air-wake zone
+    h = np.maximum(-x * np.tan(np.radians(3.5)), 0.0)
+    v = np.full(n, 69.69)
+
+    def env():
+        return build_environment(scenario.environment, 0.02, spawn_streams(4))
+
+    whole_env = env()
+    preroll = whole_env.advance_deck(3000)
+    whole = whole_env.sample_path(x, h, v)
+    # Chunks that end inside a block and straddle the refills, plus single steps.
+    chunked_env = env()
+    preroll_parts = np.concatenate([chunked_env.advance_deck(m) for m in (1, 1200, 1799)])
+    parts, start = [], 0
+    for m in (1, 1000, 2500, 1):
+        parts.append(chunked_env.sample_path(x[start : start + m], h[start : start + m], v[:m]))
+        start += m
+    for k in range(start, n):
+        parts.append(chunked_env.step(x[k], h[k], v[k])[None, :].copy())
+    np.testing.assert_array_equal(preroll_parts, preroll)
+    chunked = np.concatenate(parts)
+    # The random components are bit-identical ...
+    random_columns = [COL[c] for c in COL if c.startswith(("turbulence_", "wake_random_", "deck_"))]
+    np.testing.assert_array_equal(chunked[:, random_columns], whole[:, random_columns])
+    # ... the periodic wake only to round-off: a chunk starts its clock at k dt and adds
+    # j dt, the whole path adds (k + j) dt.
+    np.testing.assert_allclose(chunked, whole, rtol=0.0, atol=1e-12)
+    assert np.std(whole[:, COL["turbulence_u_mps"]]) > 0.1  # really random
+    assert np.std(whole[:, COL["wake_random_u_mps"]]) > 0.01

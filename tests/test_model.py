@@ -55,6 +55,21 @@ def test_trim_satisfies_wind_axis_force_balance(name):
     assert p.cm0 + p.cm_alpha * a + p.cm_de * pt.delta_e == pytest.approx(0.0, abs=1e-9)
 
 
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_trim_state_flies_the_requested_glide(name):
+    """Independent of how trim builds theta (= alpha + gamma): the model's own kinematics
+    (x_dot, h_dot of Eq. 1) at the trimmed state point down the requested glide slope at
+    the reference airspeed, and the body-axis velocity makes the trimmed angle of attack."""
+    preset = PRESETS[name]
+    p = preset.params
+    pt = trim(p, preset.reference_speed_mps, preset.glide_slope_deg)
+    s = pt.state(-1000.0, 60.0)
+    d = longitudinal_derivatives(s, pt.control(), 0.0, 0.0, p)
+    assert math.atan2(d[H], d[X]) == pytest.approx(math.radians(preset.glide_slope_deg), abs=1e-12)
+    assert math.hypot(d[X], d[H]) == pytest.approx(preset.reference_speed_mps, rel=1e-12)
+    assert math.atan2(s[W], s[U]) == pytest.approx(pt.alpha_rad, abs=1e-12)
+
+
 def test_paper_trim_matches_hand_calculation():
     """Required lift coefficient W cos(gamma) / (qbar S) = 0.0379 at 69.69 m/s."""
     p = paper_params()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.linalg import solve_discrete_are
 
 from carrier_landing.environment.deck import DeckHeaveModel, simulate_deck
 from carrier_landing.guidance.predictors import (
@@ -40,11 +41,69 @@ def test_particle_filter_matches_kalman_filter_on_linear_gaussian_heave():
         )
         for n in (200, 2000)
     )
-    # The KF is optimal for this model: the PF converges to it as N grows, never beats it.
-    assert kf[0] < 0.05
+    # The KF is optimal for this model (its error is checked against the Riccati equation
+    # below): the PF converges to it as N grows, never beats it.
     assert small[0] == pytest.approx(kf[0], rel=0.05)
     assert large[1] == pytest.approx(kf[1], rel=0.05)
     assert small[1] > large[1] >= 0.97 * kf[1]
+
+
+def _steady_state_error_variances(model, observation_std, ahead):
+    """Heave error variances of the optimal filter and of its ``ahead``-step prediction,
+    from the discrete algebraic Riccati equation of the exactly discretised model:
+    ``P = A P A' - A P H' (H P H' + R)^-1 H P A' + Q`` is the prior covariance (the DARE
+    of the dual problem, so ``solve_discrete_are(A', H', Q, R)``), the filtered one is
+    ``P - P H' H P / (H P H' + R)``, and ``ahead`` steps of propagation add ``Q`` each."""
+    a, l_d = model.discretize(DT)
+    q = l_d @ l_d.T
+    r = np.array([[observation_std**2]])
+    h = np.array([[1.0, 0.0]])
+    prior = solve_discrete_are(a.T, h.T, q, r)
+    filtered = prior - prior @ h.T @ h @ prior / (prior[0, 0] + r[0, 0])
+    predicted = filtered
+    for _ in range(ahead):
+        predicted = a @ predicted @ a.T + q
+    return filtered[0, 0], predicted[0, 0]
+
+
+def test_kalman_filter_error_is_the_riccati_steady_state_and_beats_echoing():
+    """Mean squared filtered and 2 s-ahead heave errors over 10 independent seas, against
+    the Riccati steady state (3 standard errors of the mean over the repetitions); the
+    filter must also beat a predictor that echoes the last observation (error variance R
+    now, much more 2 s ahead) by more than 3 standard errors of the paired difference."""
+    model = DeckHeaveModel(wave_height_m=3.0)
+    std = 0.05
+    ahead = int(2.0 / DT)
+    theory = _steady_state_error_variances(model, std, ahead)
+    kf_mse, echo_mse = [], []
+    out = np.empty(ahead + 1)
+    for seed in range(10):
+        rng = np.random.default_rng(100 + seed)
+        heave, _ = simulate_deck(model, DT, 3000, rng)
+        obs = heave + std * rng.standard_normal(heave.size)
+        kf = KalmanDeckPredictor(model, DT, std)
+        now, later, echo_now, echo_later = [], [], [], []
+        for k in range(heave.size - ahead):
+            kf.update(obs[k])
+            if k < 500:  # the filter starts from the stationary covariance: let it settle
+                continue
+            now.append(kf.mean[0] - heave[k])
+            echo_now.append(obs[k] - heave[k])
+            if k % 25 == 0:
+                kf.predict(ahead, out)
+                later.append(out[-1] - heave[k + ahead])
+                echo_later.append(obs[k] - heave[k + ahead])
+        kf_mse.append([np.mean(np.square(now)), np.mean(np.square(later))])
+        echo_mse.append([np.mean(np.square(echo_now)), np.mean(np.square(echo_later))])
+    kf_mse, echo_mse = np.array(kf_mse), np.array(echo_mse)
+    n = len(kf_mse)
+    for j in (0, 1):
+        se = kf_mse[:, j].std(ddof=1) / np.sqrt(n)
+        assert abs(kf_mse[:, j].mean() - theory[j]) < 3.0 * se, (j, kf_mse[:, j].mean(), theory)
+        gain = echo_mse[:, j] - kf_mse[:, j]
+        assert gain.mean() > 3.0 * gain.std(ddof=1) / np.sqrt(n), j
+    # The filtered error is well below the observation noise (R = 0.0025 m^2).
+    assert theory[0] < 0.6 * std**2
 
 
 def test_kalman_filter_converges_to_the_truth_without_noise():

@@ -3,7 +3,11 @@ numerical safety."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,11 +16,20 @@ from typer.testing import CliRunner
 from carrier_landing.aircraft.parameters import paper_params
 from carrier_landing.cli import app
 from carrier_landing.config import ScenarioConfig, load_scenario, with_overrides
+from carrier_landing.environment.streams import spawn_streams
 from carrier_landing.example_config import example_config_toml
 from carrier_landing.simulation.closed_loop import simulate
-from carrier_landing.simulation.faults import FAULT_PRESETS, faulty_plant, preset_overrides
+from carrier_landing.simulation.faults import (
+    FAULT_PRESETS,
+    DeckObservationChannel,
+    faulty_plant,
+    preset_overrides,
+)
 
 runner = CliRunner()
+# The installed command: a real process, so an uncaught exception would print a traceback
+# to its stderr (typer's CliRunner catches exceptions and would never show one).
+CLI = Path(sys.executable).parent / "carrier-landing"
 
 
 def _short(**extra):
@@ -91,10 +104,17 @@ def test_bad_input_is_one_clear_message_exit_2_nothing_written(tmp_path, args, f
     if resolved[0] == "disturbances":
         resolved += ["--seed", "1"]
     start = time.monotonic()
-    result = runner.invoke(app, resolved)
-    assert result.exit_code == 2, (args, result.output)
-    assert fragment in result.output, (fragment, result.output)
-    assert "Traceback" not in result.output
+    result = subprocess.run(
+        [str(CLI), *resolved],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "COLUMNS": "200"},  # no line wrapping inside a fragment
+    )
+    output = result.stdout + result.stderr
+    assert result.returncode == 2, (args, output)
+    assert fragment in output, (fragment, output)
+    assert "Traceback" not in result.stderr and "Traceback" not in result.stdout
     assert not out.exists()
     assert time.monotonic() - start < 15.0  # an unreachable scheduler fails fast
 
@@ -156,10 +176,18 @@ def test_noise_and_bias_presets_change_the_measurements_as_documented():
 
 
 def test_deck_dropouts_and_latency_presets():
-    dropped = simulate(_with_preset("deck-dropouts"), seed=3).summary
-    n = dropped["num_steps"]
-    # Bursts start at 0.5 /s and last 1 s on average: about a third of samples are lost.
-    assert 0.1 * n < dropped["deck_observations_dropped"] < 0.6 * n
+    scenario = _with_preset("deck-dropouts")
+    run = simulate(scenario, seed=3)
+    # The loop passes one deck observation per control step (every row but the final,
+    # status row) through a channel drawing on the run's own "faults" stream: the same
+    # channel fed the same number of observations drops the same ones. (The dropout
+    # statistics themselves are checked in tests/test_faults.py.)
+    observations = int(run.data["measured_h_m"].notna().sum())
+    assert observations == run.summary["num_steps"] - 1
+    channel = DeckObservationChannel(scenario.faults, scenario.dt_s, spawn_streams(3).faults)
+    expected = sum(channel.observe(0.0) is None for _ in range(observations))
+    assert expected > 0
+    assert run.summary["deck_observations_dropped"] == expected
     late = simulate(_with_preset("deck-latency", **{"predictor.method": "kf"}), seed=3).data
     d = late.dropna(subset=["deck_pred_now_m"])
     lag = 10  # 0.2 s
@@ -176,12 +204,15 @@ def test_actuator_and_mismatch_presets_change_the_plant():
     assert plant.motor_constant_mps == pytest.approx(0.85 * p.motor_constant_mps)
     cfg = with_overrides(ScenarioConfig(), preset_overrides("model-mismatch"))
     plant = faulty_plant(p, cfg.faults)
-    assert plant.mass_kg == pytest.approx(1.15 * 9.0)
-    assert plant.inertia_yy_kgm2 == pytest.approx(1.2 * 0.868)
-    # In the loop, a thrust loss needs more throttle than nominal to hold the approach.
+    assert plant.mass_kg == pytest.approx(1.15 * p.mass_kg)
+    assert plant.inertia_yy_kgm2 == pytest.approx(1.2 * p.inertia_yy_kgm2)
+    # In the loop, a thrust loss needs more throttle to hold the approach. Thrust is
+    # 0.5 rho S_p C_p ((k delta_t)^2 - V^2): the same thrust at the same airspeed with k
+    # at 85 % needs delta_t / 0.85. The controller's model does not know the loss, so it
+    # holds thrust and speed only on average: 3 %.
     nominal = simulate(_with_preset("none"), seed=4).data["delta_t"].mean()
     weak = simulate(_with_preset("thrust-loss"), seed=4).data["delta_t"].mean()
-    assert weak > nominal + 0.05
+    assert weak / nominal == pytest.approx(1.0 / 0.85, rel=0.03)
 
 
 def test_wave_off_is_commanded_for_elevator_loss_and_not_in_nominal_flight():
