@@ -126,10 +126,11 @@ def test_autoregressive_predictor_extrapolates_a_sinusoid_exactly():
     ahead = int(5.0 / DT)
     pred = ar.predict(ahead)
     truth = signal[n - 1 : n + ahead]
-    # Exact at the coarse grid points; linear interpolation between them costs < 1 cm.
+    # Exact at the coarse grid points (every 12 steps = 0.24 s); linear interpolation
+    # between them errs by at most h^2 max|f''| / 8 = 0.24^2 * 1.3 * 0.6^2 / 8 = 3.4 mm.
     coarse = np.arange(0, ahead + 1, 12)
     np.testing.assert_allclose(pred[coarse[:-1]], truth[coarse[:-1]], atol=1e-6)
-    assert np.max(np.abs(pred - truth)) < 0.01
+    assert np.max(np.abs(pred - truth)) < (12 * DT) ** 2 * 1.3 * 0.6**2 / 8 + 1e-6
 
 
 def test_no_prediction_is_a_still_deck():

@@ -170,6 +170,9 @@ def test_noise_and_bias_presets_change_the_measurements_as_documented():
     noisy = simulate(_with_preset("noisy-sensors"), seed=2).data
     biased = simulate(_with_preset("sensor-bias"), seed=2).data
     err = lambda d: (d["measured_h_m"] - d["h_m"]).dropna()  # noqa: E731
+    # The height sensor's 0.02 m std (docs/landing.md), x 5 for noisy-sensors, +0.3 m bias
+    # for sensor-bias. About 290 samples from 400 m: the std is known to 1 / sqrt(2 n) =
+    # 4 % (15 % is 3.6 standard errors), the mean to 0.02 / sqrt(n) = 0.0012 m.
     assert err(nominal).std() == pytest.approx(0.02, rel=0.15)
     assert err(noisy).std() == pytest.approx(5 * 0.02, rel=0.15)
     assert err(biased).mean() == pytest.approx(0.3, abs=0.01)
