@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from numba import njit
 
 from carrier_landing.control.smc import (
     effective_sample_size,
@@ -98,3 +99,24 @@ def test_resampling_never_indexes_past_the_last_particle(scheme):
         idx = multinomial_resample_array(weights, np.array([0.1, 0.4, 0.6, 0.8, 0.95, 0.999]))
     assert idx.min() >= 0 and idx.max() == 1
     assert np.all(np.diff(idx) >= 0)
+
+
+@njit(cache=True)
+def _blocks_in_a_kernel(lw, g):
+    out = np.empty(lw.shape[0])
+    lse = normalize_log_weights(lw, out)
+    return lse, effective_sample_size(out), softplus_barrier(g, 10.0, 10.0)
+
+
+def test_building_blocks_compile_inside_kernels():
+    """The blocks are meant to be inlined into Numba kernels (the CAPF, the deck particle
+    filter): compiled there they give what they give in Python."""
+    lw = np.array([-1.0, -2.0, -0.5])
+    got = _blocks_in_a_kernel(lw, 0.05)
+    out = np.empty(3)
+    expected = (
+        normalize_log_weights(lw, out),
+        effective_sample_size(out),
+        softplus_barrier(0.05, 10.0, 10.0),
+    )
+    np.testing.assert_allclose(got, expected, rtol=1e-14)

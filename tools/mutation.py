@@ -164,12 +164,34 @@ def _sample(session: Path, fraction: float, seed: int = 2024) -> None:
                 )
 
 
-def run_module(module: str, timeout_s: float, sample: float = 1.0) -> None:
+def _retest_survivors(session: Path) -> int:
+    """Make the surviving mutants pending again (after new tests were written)."""
+    import sqlite3
+
+    with sqlite3.connect(session) as db:
+        return db.execute("DELETE FROM work_results WHERE test_outcome = 'SURVIVED'").rowcount
+
+
+def run_module(
+    module: str, timeout_s: float, sample: float = 1.0, retest_survivors: bool = False
+) -> None:
     """Mutate ``module`` in a copy of the tree of its own (modules can run in parallel)."""
+    import hashlib
+
     session = _session(module)
     config = OUT / (session.stem + ".toml")
     tree = OUT / (session.stem + ".tree")
+    stamp = OUT / (session.stem + ".sha256")
+    source = ROOT / "src" / PACKAGE / module
+    digest = hashlib.sha256(source.read_bytes()).hexdigest()
+    if session.exists() and stamp.exists() and stamp.read_text() != digest:
+        raise SystemExit(
+            f"{module} changed since its session was made: the recorded mutant positions no "
+            f"longer apply; delete {session} (and rerun) or restore the module"
+        )
     copy_tree(tree)
+    if session.exists() and retest_survivors:
+        print(f"mutation: {module}: {_retest_survivors(session)} survivors to test again")
     command = f"{sys.executable} {tree / 'tools' / 'mutation.py'} --run-tests {module}"
     config.write_text(
         "[cosmic-ray]\n"
@@ -185,6 +207,7 @@ def run_module(module: str, timeout_s: float, sample: float = 1.0) -> None:
     env = _env(tree)
     bindir = Path(sys.executable).parent
     if not session.exists():
+        stamp.write_text(digest)
         subprocess.run([bindir / "cosmic-ray", "init", config, session], cwd=tree, env=env,
                        check=True)  # fmt: skip
         subprocess.run([bindir / "cr-filter-pragma", session], cwd=tree, env=env, check=True)
@@ -248,6 +271,9 @@ def main() -> int:
     parser.add_argument("--report", action="store_true", help="summarise the sessions only")
     parser.add_argument("--timeout", type=float, default=600.0, help="seconds per mutant")
     parser.add_argument(
+        "--retest-survivors", action="store_true", help="test surviving mutants again"
+    )
+    parser.add_argument(
         "--sample", type=float, default=1.0, help="fraction of mutants to run (new sessions)"
     )
     args = parser.parse_args()
@@ -260,7 +286,7 @@ def main() -> int:
             parser.error(f"unknown module(s) {unknown}; choose from {', '.join(MODULES)}")
         OUT.mkdir(parents=True, exist_ok=True)
         for module in modules:
-            run_module(module, args.timeout, args.sample)
+            run_module(module, args.timeout, args.sample, args.retest_survivors)
     print(summarise())
     return 0
 
