@@ -188,6 +188,7 @@ def test_sigkill_mid_campaign_then_resume_gives_the_uninterrupted_rows(tmp_path,
     assert not list(runs_dir.glob(".*tmp"))  # no half-written file is left behind
 
 
+@pytest.mark.slow
 def test_sigkill_of_the_dask_client_then_resume_gives_the_uninterrupted_serial_rows(tmp_path):
     """The client (which holds the scheduler and writes the runs) dies mid-campaign with
     two LocalCluster workers; a Dask resume ends with the rows of a serial campaign."""
