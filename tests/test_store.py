@@ -178,3 +178,23 @@ def test_a_successful_command_keeps_what_it_wrote(tmp_path):
     with OutputFolder(tmp_path / "new") as folder:
         write_text("x", folder.file("a.txt"))
     assert (tmp_path / "new" / "a.txt").read_text() == "x"
+
+
+def test_report_leaves_out_a_broken_run_file_with_a_warning(tmp_path):
+    """``carrier-landing report`` on a folder whose run file was cut short (a crash of the
+    machine): the readable runs are reported, the broken one is named, no traceback."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "campaign"
+    common = dict(controllers=["capf-improved"], winds=["calm"], runs=2, seed=4)
+    run_campaign(_scenario(), out=out, log=lambda _: None, **common)
+    broken = out / "runs" / "capf-improved__calm__000001.parquet"
+    broken.write_bytes(broken.read_bytes()[:40])
+    exe = Path(sys.executable).parent / "carrier-landing"
+    proc = subprocess.run([exe, "report", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert str(broken) in proc.stderr and "left out" in proc.stderr
+    table = pd.read_csv(out / "table4.csv")
+    assert table.loc[0, "runs"] == 1

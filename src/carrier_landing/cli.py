@@ -409,7 +409,11 @@ def report_command(directory: Path = typer.Argument(..., help="campaign director
     from carrier_landing.campaign.store import RunStore, load_spec
 
     spec = load_spec(directory)
-    frame = RunStore(directory).read_all()
+    store = RunStore(directory)
+    frame = store.read_all()
+    for path in store.unreadable:
+        typer.echo(f"warning: {path} is not a readable run file; left out (resume the campaign "
+                   "to fly that run again)", err=True)  # fmt: skip
     if not len(frame):
         _fail(f"{str(directory)!r} has no finished runs yet")
     for path in write_report(directory, frame, spec):

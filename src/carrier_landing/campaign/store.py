@@ -128,10 +128,25 @@ class RunStore:
         _atomic(path, lambda tmp: pq.write_table(table, tmp))
 
     def read_all(self) -> pd.DataFrame:
-        files = sorted(self.runs_dir.glob("*.parquet"))
-        if not files:
+        """Every run file that reads back whole, as one frame (a broken file is left out and
+        listed in :attr:`unreadable`; resuming the campaign flies its run again)."""
+        self.unreadable: list[Path] = []
+        rows = []
+        for p in sorted(self.runs_dir.glob("*.parquet")):
+            parts = p.stem.split("__")
+            key = (
+                (parts[0], parts[1], int(parts[2]))
+                if len(parts) == 3 and parts[2].isdigit()
+                else None
+            )
+            row = read_run_file(p, key) if key is not None else None
+            if row is None:
+                self.unreadable.append(p)
+            else:
+                rows.append(row)
+        if not rows:
             return pd.DataFrame()
-        frame = pq.read_table(self.runs_dir, schema=ROW_SCHEMA).to_pandas()
+        frame = pa.Table.from_pylist(rows, ROW_SCHEMA).to_pandas()
         return frame.sort_values(["controller", "wind", "run"], ignore_index=True)
 
 
