@@ -251,3 +251,7 @@ def test_projection_from_outside_the_box_goes_to_the_nearest_box_point():
     prev = (p.delta_e_max + 0.5, p.delta_t_min - 0.4)
     got = project_control(0.0, 0.5, prev[0], prev[1], p)
     assert got == (p.delta_e_max, p.delta_t_min)
+    # The other side of each box: below the elevator box, above the throttle box.
+    prev = (p.delta_e_min - 0.5, p.delta_t_max + 0.4)
+    got = project_control(0.0, 0.5, prev[0], prev[1], p)
+    assert got == (p.delta_e_min, p.delta_t_max)
