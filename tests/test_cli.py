@@ -7,6 +7,7 @@ exception, so a traceback could never show in its output.
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -35,7 +36,18 @@ def test_trim_json():
     for key in ("alpha_rad", "theta_rad", "delta_e", "delta_t", "u_mps", "w_mps", "residual"):
         assert key in data
     assert data["residual"] < 1e-8
-    assert data["theta_rad"] == pytest.approx(data["alpha_rad"] - 0.0610865238, abs=1e-9)
+    # What the command prints is a steady glide at 69.69 m/s and -3.5 deg: the model's own
+    # derivatives vanish there, and the kinematics of the printed u, w, theta give the path.
+    from carrier_landing.aircraft.model import longitudinal_derivatives
+    from carrier_landing.aircraft.parameters import get_preset
+
+    state = (0.0, 100.0, data["u_mps"], data["w_mps"], data["theta_rad"], 0.0)
+    rates = longitudinal_derivatives(
+        state, (data["delta_e"], data["delta_t"]), 0.0, 0.0, get_preset("paper").params
+    )
+    assert max(abs(r) for r in rates[2:]) < 1e-8
+    assert math.hypot(data["u_mps"], data["w_mps"]) == pytest.approx(69.69, rel=1e-10)
+    assert math.atan2(rates[1], rates[0]) == pytest.approx(math.radians(-3.5), abs=1e-10)
 
 
 def test_trim_infeasible_is_exit_2_with_message():

@@ -53,7 +53,9 @@ from carrier_landing.simulation.faults import DeckObservationChannel, faulty_pla
 from carrier_landing.simulation.trajectory import Trajectory
 from carrier_landing.simulation.waveoff import WaveOffMonitor, climb_out_command
 
-STATUSES = ("landed", "wave_off", "crashed", "diverged", "solver_failed", "timeout")
+# The statuses of a run; "error" is given by a campaign to a run that raised (never by the
+# loop itself).
+STATUSES = ("landed", "wave_off", "crashed", "diverged", "solver_failed", "timeout", "error")
 CONTROLLERS = ("capf-improved", "capf", "nmpc-ipopt", "nmpc-rti")
 MAX_CONSECUTIVE_FALLBACKS = 25
 PAPER_INITIAL_STATE = (-2500.0, 135.0, 70.0, 0.0, math.radians(-3.5), 0.0)
