@@ -183,6 +183,10 @@ def test_wilson_interval_against_the_formula_over_many_counts():
     # 90 %: z = 1.6448536.
     assert wilson_interval(81, 263, 0.90) == pytest.approx(_wilson_by_hand(81, 263, 1.6448536))
     assert all(np.isnan(wilson_interval(0, 0)))
+    assert all(np.isnan(wilson_interval(0, -3)))  # no trials at all, whatever the count says
+    for bad in (-1, 8):
+        with pytest.raises(ValueError, match=r"successes must be in \[0, 7\]"):
+            wilson_interval(bad, 7)
 
 
 @pytest.mark.parametrize(
@@ -203,12 +207,20 @@ def test_bootstrap_degenerate_samples_give_the_documented_answer_without_warning
 
 def test_bootstrap_small_samples_give_finite_ordered_intervals_without_warnings():
     rng = np.random.default_rng(0)
-    for values in ([0.0, 1.0], [0.0, 0.0, 1.0], [0.0] * 19 + [1.0], [1.0, 2.0, 4.0, 8.0]):
+    # [3, 1, 2]: every value is at most the first, yet they are not all equal.
+    for values in (
+        [0.0, 1.0],
+        [0.0, 0.0, 1.0],
+        [0.0] * 19 + [1.0],
+        [1.0, 2.0, 4.0, 8.0],
+        [3.0, 1.0, 2.0],
+    ):
         with warnings.catch_warnings():
             warnings.simplefilter("error")
             mean, low, high = bootstrap_mean_interval(np.array(values), rng)
         assert mean == pytest.approx(np.mean(values))
         assert min(values) <= low <= mean <= high <= max(values)
+        assert low < high
 
 
 def _bca_by_the_book(values, resamples, rng, level=0.95):
