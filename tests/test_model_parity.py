@@ -64,7 +64,7 @@ def test_problem_cost_and_margins_agree_between_numba_and_casadi():
     """The NMPC problem (cost, constraint margins) is also one definition for both uses."""
     from carrier_landing.aircraft.trim import trim
     from carrier_landing.config import ScenarioConfig
-    from carrier_landing.control.problem import build_problem, stage_cost, stage_cost_and_margins
+    from carrier_landing.control.problem import build_problem, stage_cost_and_margins
 
     preset = PRESETS["paper"]
     limits = ScenarioConfig().actuators.limits()
@@ -92,4 +92,3 @@ def test_problem_cost_and_margins_agree_between_numba_and_casadi():
         cc, mc = f(x, u, up, p)
         assert float(cc) == pytest.approx(cn, rel=1e-10)
         np.testing.assert_allclose(np.asarray(mc).ravel(), np.array(mn), rtol=1e-10, atol=1e-12)
-        assert stage_cost(x, u, up, p[0], p[1], p[2], problem) == pytest.approx(cn, rel=1e-12)

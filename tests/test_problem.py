@@ -27,7 +27,6 @@ from carrier_landing.control.problem import (
     input_margins,
     input_violation,
     project_control,
-    stage_cost,
     stage_cost_and_margins,
     state_margins,
 )
@@ -122,7 +121,6 @@ def test_stage_cost_term_by_term():
     )
     cost, _ = stage_cost_and_margins(state, control, previous, 0.3, 0.0, 0.0, P)
     assert cost == pytest.approx(expected, rel=1e-9)
-    assert stage_cost(state, control, previous, 0.3, 0.0, 0.0, P) == pytest.approx(expected)
 
 
 def test_speed_error_is_airspeed_in_wind():

@@ -55,7 +55,6 @@ STATE_MARGIN_NAMES = (
     "q_max",
     "q_min",
 )
-NUM_INPUT_MARGINS = 8
 INPUT_MARGIN_NAMES = (
     "delta_e_max",
     "delta_e_min",
@@ -173,14 +172,6 @@ def stage_cost_and_margins(state, control, previous_control, deck_heave_m, wind_
         + p.s_delta_t * it * it
     )
     return cost, _margins_from(state, alpha, p)
-
-
-@register_jitable
-def stage_cost(state, control, previous_control, deck_heave_m, wind_x, wind_h, problem):
-    """Cost of one horizon step (see :func:`stage_cost_and_margins`)."""
-    return stage_cost_and_margins(
-        state, control, previous_control, deck_heave_m, wind_x, wind_h, problem
-    )[0]
 
 
 @register_jitable
