@@ -254,3 +254,58 @@ def test_bootstrap_interval_is_the_bca_interval_of_the_textbook():
     assert mean == pytest.approx(values.mean())
     assert got_low == pytest.approx(low, abs=tolerance)
     assert got_high == pytest.approx(high, abs=tolerance)
+
+
+def test_paper_table4_is_the_published_one():
+    """Chen, Xu & Wang (2024), Table 4 (landing error; RMSE), transcribed a second time
+    here from the paper: nlmpc, traditional CAPF, improved CAPF in light, moderate, severe."""
+    from carrier_landing.campaign.report import PAPER_TABLE4
+
+    published = {
+        "nmpc-ipopt": ([0.104, 0.0984, 0.129], [0.0988, 0.1594, 0.373]),
+        "capf": ([0.046, 0.072, 0.058], [0.0384, 0.0677, 0.1017]),
+        "capf-improved": ([0.014, 0.0632, 0.026], [0.0294, 0.0619, 0.0758]),
+    }
+    expected = {
+        (c, w): (le[i], rmse[i])
+        for c, (le, rmse) in published.items()
+        for i, w in enumerate(("light", "moderate", "severe"))
+    }
+    assert PAPER_TABLE4 == expected
+
+
+def test_one_landing_has_no_standard_deviation():
+    runs = pd.DataFrame(
+        [
+            _row("capf-improved", "light", 0, "landed", 0.25, 0.5),
+            _row("capf-improved", "light", 1, "crashed", 3.0, 4.0),
+        ]
+    )
+    cell = _cell(table4(runs), "capf-improved", "light")
+    assert cell["landing_error_mean_m"] == 0.25 and math.isnan(cell["landing_error_std_m"])
+
+
+def test_write_report_writes_the_table_three_ways(tmp_path):
+    """The CSV reads back as the table (no index column), the Markdown has one line per
+    row between a header and a rule, and the HTML holds the table and three figures."""
+    from carrier_landing.campaign.report import write_report
+
+    runs, _ = _runs()
+    runs = runs[runs["run"] < 6].copy()
+    for col in ("touchdown_dispersion_m", "vertical_miss_m", "step_time_p50_ms"):
+        runs[col] = 0.5
+    spec = {"controllers": ["capf-improved", "capf"], "winds": ["light"], "runs": 6, "seed": 1}
+    paths = write_report(tmp_path, runs, spec)
+    assert [p.name for p in paths] == ["table4.csv", "table4.md", "report.html"]
+    assert all(p.parent == tmp_path and p.is_file() for p in paths)
+    expected = table4(runs)
+    back = pd.read_csv(paths[0])
+    assert list(back.columns) == list(expected.columns)
+    pd.testing.assert_frame_equal(back, expected, check_dtype=False)
+    md = paths[1].read_text().splitlines()
+    assert len(md) == 2 + len(expected)
+    assert all(line.startswith("| ") and line.endswith(" |") for line in md[:1] + md[2:])
+    assert md[0].split(" | ")[0] == "| controller"
+    html = paths[2].read_text()
+    assert html.count("<img src='data:image/png;base64,") == 3
+    assert "<table" in html and "capf-improved" in html
