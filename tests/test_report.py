@@ -306,6 +306,12 @@ def test_write_report_writes_the_table_three_ways(tmp_path):
     assert len(md) == 2 + len(expected)
     assert all(line.startswith("| ") and line.endswith(" |") for line in md[:1] + md[2:])
     assert md[0].split(" | ")[0] == "| controller"
+    # Numbers at 4 significant digits, missing values as empty cells.
+    ref = next(line for line in md if line.startswith("| capf-improved | light"))
+    cells = [c.strip() for c in ref.strip("|").split("|")]
+    assert cells[list(expected.columns).index("paper_landing_error_m")] == "0.014"
+    assert cells[list(expected.columns).index("diff_ci_low_m")] == ""
+    assert "nan" not in "\n".join(md)
     html = paths[2].read_text()
     assert html.count("<img src='data:image/png;base64,") == 3
     assert "<table" in html and "capf-improved" in html
