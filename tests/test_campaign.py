@@ -66,6 +66,7 @@ def test_run_seeds_ignore_the_controller_and_differ_between_runs():
     assert run_seed(7, "light", 3) == run_seed(7, "light", 3)
 
 
+@pytest.mark.slow
 def test_one_and_two_dask_workers_give_identical_results(tmp_path):
     common = dict(
         controllers=["capf-improved", "capf"],
@@ -86,6 +87,7 @@ def test_one_and_two_dask_workers_give_identical_results(tmp_path):
     assert (tmp_path / "two" / "report.html").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_campaign_runs_on_a_real_local_cluster(tmp_path):
     """The LocalCluster has a scheduler and worker processes on loopback."""
     from dask.distributed import Client, LocalCluster
@@ -172,6 +174,7 @@ def _kill_mid_campaign(cmd: list[str], runs_dir: Path, at_least: int) -> int:
     return len(list(runs_dir.glob("*.parquet")))
 
 
+@pytest.mark.slow
 def test_sigkill_mid_campaign_then_resume_gives_the_uninterrupted_rows(tmp_path, uninterrupted):
     args = [*KILL_ARGS, "--workers", "0"]
     killed = tmp_path / "killed"
@@ -402,6 +405,7 @@ def test_an_unexpected_exception_in_one_run_is_status_error_and_the_others_go_on
     assert result["runs_done"] == 1 and result["errors"] == 0
 
 
+@pytest.mark.slow
 def test_the_campaign_command_exits_1_when_a_run_raised(tmp_path):
     """The installed command's entry point, with simulate failing for one run."""
     out = tmp_path / "campaign"

@@ -66,6 +66,7 @@ def test_discrete_covariance_is_invariant_under_the_transition():
         np.testing.assert_allclose(a_d @ p @ a_d.T + q_d, p, rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_ensemble_variance_is_stationary_from_the_first_sample():
     model = DeckHeaveModel(wave_height_m=3.0)
     rng = np.random.default_rng(11)

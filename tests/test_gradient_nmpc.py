@@ -127,6 +127,7 @@ def test_short_calm_landing(kind):
     assert t.summary["hard_constraint_violation"] == 0.0
 
 
+@pytest.mark.slow
 def test_severe_landing_with_ipopt_end_to_end(tmp_path):
     result = CliRunner().invoke(
         app,
