@@ -283,6 +283,16 @@ def test_one_landing_has_no_standard_deviation():
     )
     cell = _cell(table4(runs), "capf-improved", "light")
     assert cell["landing_error_mean_m"] == 0.25 and math.isnan(cell["landing_error_std_m"])
+    two = pd.concat([runs, pd.DataFrame([_row("capf-improved", "light", 2, "landed", 0.5, 0.5)])])
+    table = table4(two)
+    # Sample std of {0.25, 0.5}: |a - b| / sqrt(2).
+    assert _cell(table, "capf-improved", "light")["landing_error_std_m"] == pytest.approx(
+        0.25 / math.sqrt(2), rel=1e-12
+    )
+    # The table has exactly the documented columns, no index column added.
+    from carrier_landing.campaign.report import COLUMNS
+
+    assert list(table.columns) == COLUMNS and list(table.index) == [0]
 
 
 def test_write_report_writes_the_table_three_ways(tmp_path):
