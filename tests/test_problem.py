@@ -53,6 +53,9 @@ SCENARIO = with_overrides(
         "controller.constraints.theta_min_deg": -15.0,
         "controller.constraints.theta_max_deg": 18.0,
         "controller.constraints.q_max_radps": 0.8,
+        # Different step limits per channel, so that a swap of the two cannot pass.
+        "actuators.delta_e_step_max_rad": 0.25,
+        "actuators.delta_t_step_max": 0.35,
     },
 )
 LIMITS = SCENARIO.actuators.limits()
@@ -71,10 +74,7 @@ def test_build_problem_maps_the_configuration():
     assert (P.delta_e_trim, P.delta_t_trim) == (TRIM.delta_e, TRIM.delta_t)
     assert (P.delta_e_min, P.delta_e_max) == (LIMITS.delta_e_min, LIMITS.delta_e_max)
     assert (P.delta_t_min, P.delta_t_max) == (LIMITS.delta_t_min, LIMITS.delta_t_max)
-    assert (P.delta_e_step_max, P.delta_t_step_max) == (
-        LIMITS.delta_e_step_max,
-        LIMITS.delta_t_step_max,
-    )
+    assert (P.delta_e_step_max, P.delta_t_step_max) == (0.25, 0.35)
     assert (P.u_max_mps, P.w_max_mps, P.q_max_radps) == (90.0, 12.0, 0.8)
     np.testing.assert_allclose(
         [P.alpha_min_rad, P.alpha_max_rad, P.theta_min_rad, P.theta_max_rad],
@@ -197,11 +197,11 @@ def test_input_margins_values():
     assert m["delta_e_min"] == pytest.approx(p.delta_e_min - control[0])
     assert m["delta_t_max"] == pytest.approx(control[1] - p.delta_t_max)
     assert m["delta_t_min"] == pytest.approx(0.02)
-    assert m["delta_e_step_up"] == pytest.approx(0.36 - p.delta_e_step_max)
-    assert m["delta_e_step_down"] == pytest.approx(-0.36 - p.delta_e_step_max)
-    assert m["delta_t_step_up"] == pytest.approx(-0.42 - p.delta_t_step_max)
-    assert m["delta_t_step_down"] == pytest.approx(0.42 - p.delta_t_step_max)
-    assert input_violation(np.array(control), np.array(previous), p) == pytest.approx(0.42 - 0.3)
+    assert m["delta_e_step_up"] == pytest.approx(0.36 - 0.25)
+    assert m["delta_e_step_down"] == pytest.approx(-0.36 - 0.25)
+    assert m["delta_t_step_up"] == pytest.approx(-0.42 - 0.35)
+    assert m["delta_t_step_down"] == pytest.approx(0.42 - 0.35)
+    assert input_violation(np.array(control), np.array(previous), p) == pytest.approx(0.11)
     inside = (p.delta_e_trim, p.delta_t_trim)
     assert input_violation(np.array(inside), np.array(inside), p) == 0.0
     # Round-off of u_prev + tau is not a violation; 1e-9 is.
@@ -214,8 +214,8 @@ def test_input_margins_values():
 def _projection_by_optimisation(v, prev):
     """Euclidean projection onto the box-and-increment set by a bounded minimiser."""
     p = P
-    lo = [max(p.delta_e_min, prev[0] - p.delta_e_step_max), max(p.delta_t_min, prev[1] - 0.3)]
-    hi = [min(p.delta_e_max, prev[0] + p.delta_e_step_max), min(p.delta_t_max, prev[1] + 0.3)]
+    lo = [max(p.delta_e_min, prev[0] - 0.25), max(p.delta_t_min, prev[1] - 0.35)]
+    hi = [min(p.delta_e_max, prev[0] + 0.25), min(p.delta_t_max, prev[1] + 0.35)]
     res = minimize(
         lambda u: float(np.sum((u - v) ** 2)),
         np.clip(np.array(prev, dtype=float), lo, hi),
