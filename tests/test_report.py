@@ -325,3 +325,29 @@ def test_write_report_writes_the_table_three_ways(tmp_path):
     html = paths[2].read_text()
     assert html.count("<img src='data:image/png;base64,") == 3
     assert "<table" in html and "capf-improved" in html
+
+
+def test_step_time_columns_are_the_means_over_runs_of_each_runs_statistic():
+    """Step-time columns: the mean over the cell's runs of each run's mean and p95 (an
+    errored run has none and is left out)."""
+    rows = []
+    for r, (mean_ms, p95_ms, status) in enumerate(
+        [(1.0, 3.0, "landed"), (2.0, 5.0, "crashed"), (4.0, 6.0, "landed"), (NAN, NAN, "error")]
+    ):
+        row = _row("capf-improved", "light", r, status, 0.25, 0.5)
+        row.update(step_time_mean_ms=mean_ms, step_time_p95_ms=p95_ms)
+        rows.append(row)
+    cell = _cell(table4(pd.DataFrame(rows)), "capf-improved", "light")
+    assert cell["step_time_mean_ms"] == pytest.approx(7.0 / 3.0, rel=1e-12)
+    assert cell["step_time_p95_ms"] == pytest.approx(14.0 / 3.0, rel=1e-12)
+
+
+def test_bootstrap_level_sets_the_width():
+    """At 90 % the interval of the mean of 400 normal values is mean +/- 1.645 sd / 20
+    (within 10 %), clearly narrower than at 95 %."""
+    values = DIFF_MEAN + DIFF_SD * _standardised(np.random.default_rng(5).normal(size=400))
+    _, low, high = bootstrap_mean_interval(values, np.random.default_rng(1), level=0.90)
+    half = 1.6448536269514722 * DIFF_SD / 20.0
+    assert (high - low) / 2 == pytest.approx(half, rel=0.1)
+    _, low95, high95 = bootstrap_mean_interval(values, np.random.default_rng(1))
+    assert (high95 - low95) / (high - low) == pytest.approx(Z95 / 1.6448536269514722, rel=0.08)
