@@ -457,3 +457,26 @@ def test_climb_out_climbs_to_the_climb_pitch(monkeypatch, still_air_scenario):
     last_2s = slice(-100, None)
     assert np.all(np.abs(np.degrees(theta[last_2s]) - 8.0) < 1.0)
     assert np.max(np.abs(d["q_radps"].to_numpy()[-150:])) < 0.2
+
+
+def test_time_to_go_uses_the_ground_speed_not_the_body_axis_speed():
+    """Pitched 15 deg up, body u (64.5 m/s) and ground speed (68 m/s) differ: 40 m out the
+    extrapolation is over t_go = 40 / 68 s, giving 1.5 + 0.8 * 40 / 68 = 1.971 m (over
+    40 / u it would be 1.996 m)."""
+    state = approach(40.0, 1.5, 0.8, theta=math.radians(15.0))
+    assert state[2] < GS - 3.0  # u is well below the ground speed here
+    expected = 1.5 + 0.8 * 40.0 / GS
+    fired, reason = fires(state, max_predicted_error_m=1.9)
+    assert fired and reported(reason, "predicted touchdown error") == pytest.approx(
+        expected, abs=0.006
+    )
+
+
+def test_flying_towards_the_ship_is_judged_on_the_ground_speed():
+    """A ground speed of 0.5 m/s pitched 30 deg down: body u is 5.6 m/s, yet the aircraft
+    hardly moves towards the ship, so the final-approach rules do not apply (the pitch
+    envelope is widened so that it stays quiet)."""
+    state = sinking(300.0, 10.0, ground_speed=0.5, theta=math.radians(-30.0))
+    assert state[2] > 1.0
+    fired, reason = fires(state, envelope_pitch_deg=40.0)
+    assert not fired and reason == ""
