@@ -15,6 +15,7 @@ from scipy.stats import t as student_t
 
 from capf_oracles import (
     LIMITS,
+    PRESET,
     PROBLEM,
     TRIM,
     WIND,
@@ -23,7 +24,8 @@ from capf_oracles import (
     posterior_by_quadrature,
     start_state,
 )
-from carrier_landing.control.problem import project_control
+from carrier_landing.aircraft.integrate import rk4_tuple
+from carrier_landing.control.problem import project_control, state_margins
 
 # A state where the likelihood pulls on both channels and the constraint-aware barrier is of
 # order one: 6 m/s of extra body-axis w (the short period answers with pitch rates that
@@ -288,3 +290,98 @@ def test_infeasible_everything_falls_back_to_previous_control():
     u, info = c.step(x0, np.zeros(9), WIND)
     assert info["fallback"] == 1.0
     np.testing.assert_array_equal(u, TRIM.control())
+
+
+def _narrow_box_controller(n, temperature, threshold, seed=3):
+    """The improved CAPF with an input box that ends just above trim, so that the projection
+    moves most particles (the cost and margins do not depend on the box)."""
+    from carrier_landing.config import CapfConfig
+    from carrier_landing.control.capf import CapfController, build_capf_settings
+
+    narrow = PROBLEM._replace(delta_e_max=TRIM.delta_e + 0.01, delta_t_max=TRIM.delta_t + 0.02)
+    cfg = CapfConfig(
+        num_particles=n,
+        horizon=8,
+        resample_threshold=threshold,
+        smoother="genealogy",
+        sampling_std_delta_e_rad=0.02,
+        sampling_std_delta_t=0.04,
+        temperature=temperature,
+        target_ess_fraction=None,
+    )
+    c = CapfController(
+        build_capf_settings(cfg, True, narrow),
+        narrow,
+        PRESET.params,
+        np.random.default_rng(seed),
+        cfg.state_jitter,
+        temperature,
+        None,
+    )
+    c.reset(TRIM.control())
+    return c
+
+
+def test_every_weight_and_diagnostic_against_direct_rollouts():
+    """Without resampling each particle keeps its one held move, so its filtering weight
+    after t stages is softmax(-nll_t) of that (projected) move, with nll_t rolled out
+    directly; the smoothed weights, the ESS, the expected and best cost, the distinct
+    count and the worst state margin of the lowest-cost path all follow from those."""
+    from capf_oracles import held_move_sums
+
+    n, temperature = 300, 20.0
+    x0 = start_state(1.0)
+    u_prev = TRIM.control()
+    deck = np.zeros(9)
+    c = _narrow_box_controller(n, temperature, 0.0)
+    _, info = c.step(x0, deck, WIND)
+    moves = c._UC[1]
+    assert (c._UR[1] != moves).any(axis=1).mean() > 0.4  # the projection moved them
+    ess = []
+    for t in range(1, 9):
+        nll = np.array(
+            [held_move_neg_log_likelihood(x0, m, u_prev, deck, temperature, t) for m in moves]
+        )
+        w = np.exp(-(nll - nll.min()))
+        w /= w.sum()
+        np.testing.assert_allclose(c._LW[t], w, rtol=1e-7, atol=1e-12)
+        ess.append(1.0 / np.sum(w * w))
+    smoothed = c._vectors[2]
+    np.testing.assert_allclose(smoothed, w, rtol=1e-7, atol=1e-12)
+    costs = np.array(
+        [
+            held_move_sums(
+                x0, m[0], m[1], u_prev, deck, WIND[0], WIND[1], PRESET.params, PROBLEM, 8, 10, 10
+            )[0]
+            for m in moves
+        ]
+    )
+    assert info["ess_first_moves"] == pytest.approx(ess[-1], rel=1e-7)
+    assert info["ess_min"] == pytest.approx(min(ess), rel=1e-7)
+    assert info["expected_cost"] == pytest.approx(np.sum(w * costs), rel=1e-9)
+    assert info["best_cost"] == pytest.approx(costs.min(), rel=1e-12)
+    assert info["distinct_first_moves"] == np.sum(w > 1e-12)
+    assert 1 < info["distinct_first_moves"] < n
+    best = moves[np.argmin(costs)]
+    s = tuple(x0)
+    worst = -np.inf
+    for _ in range(8):
+        s = rk4_tuple(s, tuple(best), WIND[0], WIND[1], PRESET.params, PROBLEM.dt, 1)
+        worst = max(worst, *state_margins(s, WIND[0], WIND[1], PROBLEM))
+    assert info["max_state_margin"] == pytest.approx(worst, rel=1e-12)
+    assert info["temperature"] == temperature and info["fallback"] == 0.0
+    assert info["num_resamples"] == 0
+
+
+def test_ess_diagnostics_with_resampling_at_every_step():
+    """Resampling at every step: the stage ESS is that of each stage's normalised weights,
+    the first-move ESS that of the smoothed weights (far smaller: the genealogy collapses)."""
+    c = _narrow_box_controller(300, 20.0, 1.0)
+    _, info = c.step(start_state(1.0), np.zeros(9), WIND)
+    stage_ess = [1.0 / np.sum(c._LW[t] ** 2) for t in range(1, 9)]
+    smoothed = c._vectors[2]
+    assert info["num_resamples"] == 7
+    assert info["ess_min"] == pytest.approx(min(stage_ess), rel=1e-12)
+    assert info["ess_first_moves"] == pytest.approx(1.0 / np.sum(smoothed**2), rel=1e-12)
+    assert info["ess_first_moves"] < 0.5 * info["ess_min"]
+    np.testing.assert_allclose(smoothed.sum(), 1.0, rtol=1e-12)
