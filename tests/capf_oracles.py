@@ -208,14 +208,15 @@ def per_step_path_neg_log_likelihood(
 def first_move_marginal_mean(
     x0, std, jitter, horizon, temperature, stages=None, samples=200_000, seed=0
 ):
-    """Mean of the first move's standardised increment ``n_0`` under the virtual system's
+    """Mean of the first move's standardised increments ``n_0 = (n_e, n_t)`` under the virtual system's
     posterior given the first ``stages`` stages (all ``horizon`` by default: the smoothing
     marginal; 1: the filtering marginal at the first step).
 
     Two independent steps, neither of them sequential Monte Carlo: the Gaussian (Laplace)
     approximation from a finite-difference gradient and Hessian at ``z = 0``, then plain
     importance sampling with that Gaussian as the proposal, which removes the approximation's
-    error. Returns ``(mean, standard_error, ess)``.
+    error. Returns ``(mean, standard_error, ess)``, the first two of length 2 (elevator,
+    throttle).
     """
     stages = horizon if stages is None else stages
     std = np.asarray(std, dtype=float)
@@ -253,8 +254,8 @@ def first_move_marginal_mean(
     lw = log_p - log_q
     w = np.exp(lw - lw.max())
     w /= w.sum()
-    n0 = z[:, 0]
-    m = float(np.sum(w * n0))
+    n0 = z[:, :2]
+    m = np.sum(w[:, None] * n0, axis=0)
     ess = 1.0 / float(np.sum(w * w))
-    se = float(np.sqrt(np.sum(w * w * (n0 - m) ** 2)))
+    se = np.sqrt(np.sum((w * w)[:, None] * (n0 - m) ** 2, axis=0))
     return m, se, ess

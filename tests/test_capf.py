@@ -385,3 +385,17 @@ def test_ess_diagnostics_with_resampling_at_every_step():
     assert info["ess_first_moves"] == pytest.approx(1.0 / np.sum(smoothed**2), rel=1e-12)
     assert info["ess_first_moves"] < 0.5 * info["ess_min"]
     np.testing.assert_allclose(smoothed.sum(), 1.0, rtol=1e-12)
+
+
+def test_state_jitter_is_the_virtual_process_noise_at_every_step():
+    """Eq. 9's W_t: with flat weights, the jittered state minus its parent's state has mean
+    0 and the configured std in every component at every step, the first included."""
+    jitter = np.array([0.5, 0.4, 0.3, 0.2, 0.01, 0.05])
+    n = 4000
+    c = make_controller(n, 0.01, 1e9, threshold=0.0, seed=6, horizon=3, jitter=tuple(jitter))
+    c.step(start_state(), np.zeros(4), WIND)
+    for t in range(3):
+        parents = c._PAR[t + 1]
+        eps = c._XT[t + 1] - c._X[t][parents]
+        assert np.all(np.abs(eps.mean(axis=0)) < 5 * jitter / np.sqrt(n)), t
+        assert np.all(np.abs(eps.std(axis=0) / jitter - 1.0) < 0.06), t

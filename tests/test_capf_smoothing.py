@@ -44,7 +44,7 @@ def _first_move_increments(smoother, threshold, resampling, n=2000):
         )  # fmt: skip
         u, info = c.step(X0, np.zeros(HORIZON + 1), WIND)
         assert info["fallback"] == 0.0
-        out.append((u[0] - TRIM.control()[0]) / STD[0])
+        out.append((u - TRIM.control()) / np.array(STD))
         if threshold == 1.0:
             assert info["num_resamples"] == HORIZON - 1  # Algorithm 1: every step but the last
     return np.array(out)
@@ -62,9 +62,50 @@ def _first_move_increments(smoother, threshold, resampling, n=2000):
 def test_first_move_is_the_smoothing_marginal_mean(marginals, smoother, threshold, resampling):
     (smooth, smooth_se, _), (filtered, _, _) = marginals
     est = _first_move_increments(smoother, threshold, resampling)
-    se = np.sqrt(est.var(ddof=1) / REPETITIONS + smooth_se**2)
+    se = np.sqrt(est.var(axis=0, ddof=1) / REPETITIONS + smooth_se**2)
     q = student_t.ppf(0.9995, REPETITIONS - 1)
-    assert abs(est.mean() - smooth) < q * se, (est.mean(), smooth, se)
+    # Both channels (their sampling std differ: a density that mixes them up is seen).
+    assert np.all(np.abs(est.mean(axis=0) - smooth) < q * se), (est.mean(axis=0), smooth, se)
     # The test can tell smoothing from filtering (a smoother without its transition density
     # returns the filtering weights of the first step).
-    assert abs(smooth - filtered) > 2 * q * se
+    assert abs(smooth[0] - filtered[0]) > 2 * q * se[0]
+
+
+def test_ffbsm_weights_are_eqs_26_28_on_the_particle_system():
+    """The backward pass written out from the paper's Eqs. 26-28 (with the index fix of
+    docs/control.md) on the particles the forward pass produced: ``W_{t|H}^i = W_t^i sum_j
+    W_{t+1|H}^j K(i, j) / sum_l W_t^l K(l, j)``, with ``K(i, j)`` the Gaussian density of
+    particle j's jittered state around particle i's state times that of j's *raw* draw around
+    i's *projected* move, each channel with its own std. An input box just above trim makes
+    the projection move many draws, so raw and projected moves differ."""
+    from capf_oracles import PRESET, PROBLEM
+    from carrier_landing.config import CapfConfig
+    from carrier_landing.control.capf import CapfController, build_capf_settings
+
+    n, horizon, std = 40, 3, np.array([0.02, 0.05])
+    narrow = PROBLEM._replace(delta_e_max=TRIM.delta_e + 0.01, delta_t_max=TRIM.delta_t + 0.03)
+    cfg = CapfConfig(
+        num_particles=n, horizon=horizon, control_horizon=horizon, smoother="ffbsm",
+        resample_threshold=0.5, sampling_std_delta_e_rad=std[0], sampling_std_delta_t=std[1],
+        temperature=5.0, target_ess_fraction=None, state_jitter=JITTER,
+    )  # fmt: skip
+    c = CapfController(
+        build_capf_settings(cfg, True, narrow), narrow, PRESET.params,
+        np.random.default_rng(8), cfg.state_jitter, 5.0, None,
+    )  # fmt: skip
+    c.reset(TRIM.control())
+    c.step(X0, np.zeros(horizon + 1), WIND)
+    X, XT, UC, UR, LW = c._X, c._XT, c._UC, c._UR, c._LW
+    assert (UR[1] != UC[1]).any(axis=1).mean() > 0.3
+    jitter = np.array(JITTER)
+    smoothed = LW[horizon].copy()
+    for t in range(horizon - 1, 0, -1):
+        # log K[l, j]: particle l at t -> particle j at t + 1.
+        dz = (XT[t + 1][None, :, :] - X[t][:, None, :]) / jitter
+        du = (UR[t + 1][None, :, :] - UC[t][:, None, :]) / std
+        log_k = -0.5 * (dz**2).sum(axis=2) - 0.5 * (du**2).sum(axis=2)
+        k = np.exp(log_k - log_k.max(axis=0, keepdims=True))
+        denom = LW[t] @ k  # sum_l W_t^l K(l, j)
+        smoothed = LW[t] * (k @ (smoothed / denom))
+        smoothed /= smoothed.sum()
+    np.testing.assert_allclose(c._vectors[2], smoothed, rtol=1e-9, atol=1e-14)
