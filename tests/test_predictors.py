@@ -137,3 +137,44 @@ def test_no_prediction_is_a_still_deck():
     p = NoDeckPrediction()
     p.update(1.0)
     assert np.all(p.predict(8) == 0.0)
+
+
+@pytest.mark.parametrize(
+    "method, cls",
+    [
+        ("kf", KalmanDeckPredictor),
+        ("pf", ParticleDeckPredictor),
+        ("ar", AutoregressiveDeckPredictor),
+        ("none", NoDeckPrediction),
+    ],
+)
+def test_build_predictor_builds_the_configured_method(method, cls):
+    from carrier_landing.config import PredictorConfig
+    from carrier_landing.guidance.predictors import build_predictor
+
+    p = build_predictor(
+        PredictorConfig(method=method), DeckHeaveModel(wave_height_m=1.0), DT, 0.05,
+        np.random.default_rng(0),
+    )  # fmt: skip
+    assert type(p) is cls
+    # Without an output buffer, a prediction over k .. k+H has H + 1 values.
+    for _ in range(200):
+        p.update(0.1)
+    assert p.predict(7).shape == (8,)
+
+
+def test_kalman_filter_starts_at_the_stationary_distribution():
+    model = DeckHeaveModel(wave_height_m=3.0)
+    kf = KalmanDeckPredictor(model, DT, 0.05)
+    np.testing.assert_allclose(kf.cov, model.stationary_covariance(), rtol=1e-9, atol=1e-11)
+    np.testing.assert_array_equal(kf.mean, np.zeros(2))
+
+
+def test_particle_filter_survives_an_observation_far_from_every_particle():
+    """An observation 1 km from every particle (a sensor glitch): every log-weight is below
+    -1e8, yet the weights stay finite and normalised (they are shifted by their maximum)."""
+    model = DeckHeaveModel(wave_height_m=1.0)
+    pf = ParticleDeckPredictor(model, DT, 0.05, 100, np.random.default_rng(1))
+    pf.update(1000.0)
+    assert np.all(np.isfinite(pf.weights)) and pf.weights.sum() == pytest.approx(1.0)
+    assert np.all(np.isfinite(pf.predict(5)))
