@@ -399,3 +399,16 @@ def test_state_jitter_is_the_virtual_process_noise_at_every_step():
         eps = c._XT[t + 1] - c._X[t][parents]
         assert np.all(np.abs(eps.mean(axis=0)) < 5 * jitter / np.sqrt(n)), t
         assert np.all(np.abs(eps.std(axis=0) / jitter - 1.0) < 0.06), t
+
+
+def test_no_state_jitter_unless_asked_for():
+    """A CapfController built without ``state_jitter`` adds no virtual process noise: every
+    particle's propagated-from state is exactly its parent's."""
+    from carrier_landing.control.capf import CapfController
+
+    settings_ = make_controller(50, 0.01, 1.0, threshold=0.5, horizon=4).settings
+    c = CapfController(settings_, PROBLEM, PRESET.params, np.random.default_rng(0))
+    c.reset(TRIM.control())
+    c.step(start_state(), np.zeros(5), WIND)
+    for t in range(4):
+        np.testing.assert_array_equal(c._XT[t + 1], c._X[t][c._PAR[t + 1]])

@@ -71,13 +71,15 @@ def test_first_move_is_the_smoothing_marginal_mean(marginals, smoother, threshol
     assert abs(smooth[0] - filtered[0]) > 2 * q * se[0]
 
 
-def test_ffbsm_weights_are_eqs_26_28_on_the_particle_system():
+@pytest.mark.parametrize("jitter", [JITTER, (0.0,) * 6])
+def test_ffbsm_weights_are_eqs_26_28_on_the_particle_system(jitter):
     """The backward pass written out from the paper's Eqs. 26-28 (with the index fix of
     docs/control.md) on the particles the forward pass produced: ``W_{t|H}^i = W_t^i sum_j
     W_{t+1|H}^j K(i, j) / sum_l W_t^l K(l, j)``, with ``K(i, j)`` the Gaussian density of
     particle j's jittered state around particle i's state times that of j's *raw* draw around
     i's *projected* move, each channel with its own std. An input box just above trim makes
-    the projection move many draws, so raw and projected moves differ."""
+    the projection move many draws, so raw and projected moves differ. Without jitter the
+    state factor is a Dirac: 1 where the jittered state equals the parent's, else 0."""
     from capf_oracles import PRESET, PROBLEM
     from carrier_landing.config import CapfConfig
     from carrier_landing.control.capf import CapfController, build_capf_settings
@@ -87,7 +89,7 @@ def test_ffbsm_weights_are_eqs_26_28_on_the_particle_system():
     cfg = CapfConfig(
         num_particles=n, horizon=horizon, control_horizon=horizon, smoother="ffbsm",
         resample_threshold=0.5, sampling_std_delta_e_rad=std[0], sampling_std_delta_t=std[1],
-        temperature=5.0, target_ess_fraction=None, state_jitter=JITTER,
+        temperature=5.0, target_ess_fraction=None, state_jitter=jitter,
     )  # fmt: skip
     c = CapfController(
         build_capf_settings(cfg, True, narrow), narrow, PRESET.params,
@@ -97,13 +99,17 @@ def test_ffbsm_weights_are_eqs_26_28_on_the_particle_system():
     c.step(X0, np.zeros(horizon + 1), WIND)
     X, XT, UC, UR, LW = c._X, c._XT, c._UC, c._UR, c._LW
     assert (UR[1] != UC[1]).any(axis=1).mean() > 0.3
-    jitter = np.array(JITTER)
+    jitter = np.array(jitter)
     smoothed = LW[horizon].copy()
     for t in range(horizon - 1, 0, -1):
         # log K[l, j]: particle l at t -> particle j at t + 1.
-        dz = (XT[t + 1][None, :, :] - X[t][:, None, :]) / jitter
+        diff = XT[t + 1][None, :, :] - X[t][:, None, :]
+        if jitter.any():
+            log_state = -0.5 * ((diff / jitter) ** 2).sum(axis=2)
+        else:
+            log_state = np.where((diff == 0.0).all(axis=2), 0.0, -np.inf)
         du = (UR[t + 1][None, :, :] - UC[t][:, None, :]) / std
-        log_k = -0.5 * (dz**2).sum(axis=2) - 0.5 * (du**2).sum(axis=2)
+        log_k = log_state - 0.5 * (du**2).sum(axis=2)
         k = np.exp(log_k - log_k.max(axis=0, keepdims=True))
         denom = LW[t] @ k  # sum_l W_t^l K(l, j)
         smoothed = LW[t] * (k @ (smoothed / denom))
