@@ -137,8 +137,9 @@ def make_controller(
     resampling="systematic",
     output="mean",
     target_ess_fraction=None,
+    problem=PROBLEM,
 ):
-    """A CAPF controller on the shared problem, reset to the trim control."""
+    """A CAPF controller on the shared problem (or ``problem``), reset to the trim control."""
     std = np.broadcast_to(np.asarray(std, dtype=float), (2,))
     cfg = CapfConfig(
         num_particles=n,
@@ -155,8 +156,8 @@ def make_controller(
         state_jitter=jitter,
     )
     c = CapfController(
-        build_capf_settings(cfg, improved, PROBLEM),
-        PROBLEM,
+        build_capf_settings(cfg, improved, problem),
+        problem,
         PRESET.params,
         np.random.default_rng(seed),
         cfg.state_jitter,
@@ -208,9 +209,9 @@ def per_step_path_neg_log_likelihood(
 def first_move_marginal_mean(
     x0, std, jitter, horizon, temperature, stages=None, samples=200_000, seed=0
 ):
-    """Mean of the first move's standardised increments ``n_0 = (n_e, n_t)`` under the virtual system's
-    posterior given the first ``stages`` stages (all ``horizon`` by default: the smoothing
-    marginal; 1: the filtering marginal at the first step).
+    """Mean of the first move's standardised increments ``n_0 = (n_e, n_t)`` under the
+    virtual system's posterior given the first ``stages`` stages (all ``horizon`` by
+    default: the smoothing marginal; 1: the filtering marginal at the first step).
 
     Two independent steps, neither of them sequential Monte Carlo: the Gaussian (Laplace)
     approximation from a finite-difference gradient and Hessian at ``z = 0``, then plain

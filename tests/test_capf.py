@@ -295,31 +295,9 @@ def test_infeasible_everything_falls_back_to_previous_control():
 def _narrow_box_controller(n, temperature, threshold, seed=3):
     """The improved CAPF with an input box that ends just above trim, so that the projection
     moves most particles (the cost and margins do not depend on the box)."""
-    from carrier_landing.config import CapfConfig
-    from carrier_landing.control.capf import CapfController, build_capf_settings
-
     narrow = PROBLEM._replace(delta_e_max=TRIM.delta_e + 0.01, delta_t_max=TRIM.delta_t + 0.02)
-    cfg = CapfConfig(
-        num_particles=n,
-        horizon=8,
-        resample_threshold=threshold,
-        smoother="genealogy",
-        sampling_std_delta_e_rad=0.02,
-        sampling_std_delta_t=0.04,
-        temperature=temperature,
-        target_ess_fraction=None,
-    )
-    c = CapfController(
-        build_capf_settings(cfg, True, narrow),
-        narrow,
-        PRESET.params,
-        np.random.default_rng(seed),
-        cfg.state_jitter,
-        temperature,
-        None,
-    )
-    c.reset(TRIM.control())
-    return c
+    return make_controller(n, (0.02, 0.04), temperature, "genealogy", threshold, seed=seed,
+                           problem=narrow)  # fmt: skip
 
 
 def test_every_weight_and_diagnostic_against_direct_rollouts():

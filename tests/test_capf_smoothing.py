@@ -80,22 +80,14 @@ def test_ffbsm_weights_are_eqs_26_28_on_the_particle_system(jitter):
     i's *projected* move, each channel with its own std. An input box just above trim makes
     the projection move many draws, so raw and projected moves differ. Without jitter the
     state factor is a Dirac: 1 where the jittered state equals the parent's, else 0."""
-    from capf_oracles import PRESET, PROBLEM
-    from carrier_landing.config import CapfConfig
-    from carrier_landing.control.capf import CapfController, build_capf_settings
+    from capf_oracles import PROBLEM
 
     n, horizon, std = 40, 3, np.array([0.02, 0.05])
     narrow = PROBLEM._replace(delta_e_max=TRIM.delta_e + 0.01, delta_t_max=TRIM.delta_t + 0.03)
-    cfg = CapfConfig(
-        num_particles=n, horizon=horizon, control_horizon=horizon, smoother="ffbsm",
-        resample_threshold=0.5, sampling_std_delta_e_rad=std[0], sampling_std_delta_t=std[1],
-        temperature=5.0, target_ess_fraction=None, state_jitter=jitter,
+    c = make_controller(
+        n, std, 5.0, "ffbsm", 0.5, seed=8, horizon=horizon, control_horizon=horizon,
+        jitter=jitter, problem=narrow,
     )  # fmt: skip
-    c = CapfController(
-        build_capf_settings(cfg, True, narrow), narrow, PRESET.params,
-        np.random.default_rng(8), cfg.state_jitter, 5.0, None,
-    )  # fmt: skip
-    c.reset(TRIM.control())
     c.step(X0, np.zeros(horizon + 1), WIND)
     X, XT, UC, UR, LW = c._X, c._XT, c._UC, c._UR, c._LW
     assert (UR[1] != UC[1]).any(axis=1).mean() > 0.3
