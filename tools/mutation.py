@@ -42,10 +42,10 @@ OUT = ROOT / "results" / "mutation"
 
 # Module (under src/carrier_landing) -> the tests that pin it, fastest first.
 MODULES: dict[str, list[str]] = {
-    "campaign/stats.py": ["tests/test_report.py", "tests/test_campaign.py"],
-    "campaign/report.py": ["tests/test_report.py", "tests/test_campaign.py"],
-    "simulation/waveoff.py": ["tests/test_waveoff.py", "tests/test_robustness.py"],
-    "simulation/faults.py": ["tests/test_faults.py", "tests/test_robustness.py"],
+    "campaign/stats.py": ["tests/test_report.py"],
+    "campaign/report.py": ["tests/test_report.py"],
+    "simulation/waveoff.py": ["tests/test_waveoff.py"],
+    "simulation/faults.py": ["tests/test_faults.py"],
     "control/smc.py": ["tests/test_smc.py"],
     "control/problem.py": ["tests/test_problem.py"],
     "guidance/predictors.py": ["tests/test_predictors.py"],
