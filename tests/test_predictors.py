@@ -178,3 +178,17 @@ def test_particle_filter_survives_an_observation_far_from_every_particle():
     pf.update(1000.0)
     assert np.all(np.isfinite(pf.weights)) and pf.weights.sum() == pytest.approx(1.0)
     assert np.all(np.isfinite(pf.predict(5)))
+
+
+def test_autoregressive_predictor_fills_a_lost_observation_with_its_own_prediction():
+    """On a noise-free sinusoid a lost observation is replaced by the one-step prediction,
+    so the history (and the next predictions) stay on the sinusoid."""
+    t = np.arange(0, 130.0, DT)
+    z = 0.8 * np.sin(2 * np.pi * t / 9.0)
+    a = AutoregressiveDeckPredictor(DT, 8, 0.25, 120.0)
+    b = AutoregressiveDeckPredictor(DT, 8, 0.25, 120.0)
+    for k, v in enumerate(z[:-1]):
+        a.update(v)
+        b.update(None if k == len(z) - 2 else v)
+    np.testing.assert_allclose(b.predict(10), a.predict(10), atol=2e-3)
+    assert b.predict(1)[0] == pytest.approx(z[-2], abs=2e-3)

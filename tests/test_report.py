@@ -351,3 +351,22 @@ def test_bootstrap_level_sets_the_width():
     assert (high - low) / 2 == pytest.approx(half, rel=0.1)
     _, low95, high95 = bootstrap_mean_interval(values, np.random.default_rng(1))
     assert (high95 - low95) / (high - low) == pytest.approx(Z95 / 1.6448536269514722, rel=0.08)
+
+
+def test_pairs_need_the_reference_landed_and_every_other_controller_gets_a_difference():
+    """A reference run that timed out or waved off pairs with nothing; a controller named
+    after the reference in sort order (nmpc-ipopt) gets its difference like any other."""
+    rows = []
+    statuses = ["landed", "timeout", "wave_off", "landed"]
+    for r, status in enumerate(statuses):
+        rows.append(_row("capf-improved", "light", r, status, 0.25, 0.5))
+        for other in ("capf", "nmpc-ipopt"):
+            rows.append(_row(other, "light", r, "landed", 0.5, 0.5))
+    table = table4(pd.DataFrame(rows))
+    for other in ("capf", "nmpc-ipopt"):
+        cell = _cell(table, other, "light")
+        assert cell["diff_pairs"] == 2  # runs 0 and 3 only
+        assert cell["landing_error_diff_vs_capf_improved_m"] == pytest.approx(0.25)
+    ref = _cell(table, "capf-improved", "light")
+    assert (ref["wave_offs"], ref["crashes"], ref["errors"]) == (1, 0, 0)
+    assert math.isnan(ref["landing_error_diff_vs_capf_improved_m"])
