@@ -71,7 +71,7 @@ def test_first_move_is_the_smoothing_marginal_mean(marginals, smoother, threshol
     assert abs(smooth[0] - filtered[0]) > 2 * q * se[0]
 
 
-@pytest.mark.parametrize("jitter", [JITTER, (0.0,) * 6])
+@pytest.mark.parametrize("jitter", [JITTER, (0.0,) * 6, (0.01, 0.0, 0.025, 0.0, 2.5e-4, 0.0)])
 def test_ffbsm_weights_are_eqs_26_28_on_the_particle_system(jitter):
     """The backward pass written out from the paper's Eqs. 26-28 (with the index fix of
     docs/control.md) on the particles the forward pass produced: ``W_{t|H}^i = W_t^i sum_j
@@ -79,7 +79,8 @@ def test_ffbsm_weights_are_eqs_26_28_on_the_particle_system(jitter):
     particle j's jittered state around particle i's state times that of j's *raw* draw around
     i's *projected* move, each channel with its own std. An input box just above trim makes
     the projection move many draws, so raw and projected moves differ. Without jitter the
-    state factor is a Dirac: 1 where the jittered state equals the parent's, else 0."""
+    state factor is a Dirac: 1 where the jittered state equals the parent's, else 0 (per
+    component: a component without jitter is a Dirac factor among Gaussian ones)."""
     from capf_oracles import PROBLEM
 
     n, horizon, std = 40, 3, np.array([0.02, 0.05])
@@ -96,10 +97,10 @@ def test_ffbsm_weights_are_eqs_26_28_on_the_particle_system(jitter):
     for t in range(horizon - 1, 0, -1):
         # log K[l, j]: particle l at t -> particle j at t + 1.
         diff = XT[t + 1][None, :, :] - X[t][:, None, :]
-        if jitter.any():
-            log_state = -0.5 * ((diff / jitter) ** 2).sum(axis=2)
-        else:
-            log_state = np.where((diff == 0.0).all(axis=2), 0.0, -np.inf)
+        noisy = jitter > 0.0
+        log_state = -0.5 * ((diff[:, :, noisy] / jitter[noisy]) ** 2).sum(axis=2)
+        exact = (diff[:, :, ~noisy] == 0.0).all(axis=2)
+        log_state = np.where(exact, log_state, -np.inf)
         du = (UR[t + 1][None, :, :] - UC[t][:, None, :]) / std
         log_k = log_state - 0.5 * (du**2).sum(axis=2)
         k = np.exp(log_k - log_k.max(axis=0, keepdims=True))

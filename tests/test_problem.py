@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from numba import njit
 from scipy.optimize import minimize
 
 from carrier_landing.aircraft.parameters import get_preset
@@ -253,3 +254,28 @@ def test_projection_from_outside_the_box_goes_to_the_nearest_box_point():
     prev = (p.delta_e_min - 0.5, p.delta_t_max + 0.4)
     got = project_control(0.0, 0.5, prev[0], prev[1], p)
     assert got == (p.delta_e_min, p.delta_t_max)
+
+
+@njit(cache=True)
+def _problem_in_a_kernel(state, control, previous, deck, wind_x, wind_h, problem):
+    cost, margins = stage_cost_and_margins(state, control, previous, deck, wind_x, wind_h, problem)
+    return (
+        cost,
+        margins,
+        state_margins(state, wind_x, wind_h, problem),
+        input_margins(control, previous, problem),
+        project_control(control[0] + 0.5, control[1] - 0.5, previous[0], previous[1], problem),
+        glide_slope_height(state[0], deck, problem),
+    )
+
+
+def test_the_problem_compiles_inside_kernels():
+    """The definitions are shared with the Numba kernels: compiled they give what they give
+    in Python (parity of one code, checked because a kernel could not inline them else)."""
+    state = (-500.0, 33.0, 70.0, 3.0, 0.05, 0.1)
+    control, previous = (0.12, 0.65), (0.1, 0.7)
+    args = (state, control, previous, 0.3, -8.0, 0.5, P)
+    compiled = _problem_in_a_kernel(*args)
+    python = _problem_in_a_kernel.py_func(*args)
+    for a, b in zip(compiled, python, strict=True):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-13)
