@@ -279,3 +279,11 @@ def test_the_problem_compiles_inside_kernels():
     python = _problem_in_a_kernel.py_func(*args)
     for a, b in zip(compiled, python, strict=True):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-13)
+
+
+def test_margin_counts_match_the_margins():
+    from carrier_landing.control.problem import NUM_STATE_MARGINS
+
+    state = (-500.0, 33.0, 70.0, 3.0, 0.05, 0.1)
+    assert NUM_STATE_MARGINS == len(STATE_MARGIN_NAMES) == len(state_margins(state, 0, 0, P))
+    assert len(INPUT_MARGIN_NAMES) == len(input_margins((0.1, 0.7), (0.1, 0.7), P))
