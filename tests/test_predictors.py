@@ -192,3 +192,14 @@ def test_autoregressive_predictor_fills_a_lost_observation_with_its_own_predicti
         b.update(None if k == len(z) - 2 else v)
     np.testing.assert_allclose(b.predict(10), a.predict(10), atol=2e-3)
     assert b.predict(1)[0] == pytest.approx(z[-2], abs=2e-3)
+
+
+def test_particle_filter_weights_an_unlikely_observation_without_underflow():
+    """An observation 16 stationary std above the mean: every log-likelihood is below -1800
+    (exp underflows to 0 unless shifted by the largest), yet the filter moves to the top of
+    its cloud (the particle nearest the observation carries all the weight)."""
+    model = DeckHeaveModel(wave_height_m=1.0)  # heave std 0.25 m
+    pf = ParticleDeckPredictor(model, DT, 0.05, 2000, np.random.default_rng(3))
+    before = pf.particles[:, 0].copy()
+    pf.update(4.0)
+    assert pf.predict(0)[0] > np.quantile(before, 0.999)
