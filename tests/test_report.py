@@ -325,6 +325,8 @@ def test_write_report_writes_the_table_three_ways(tmp_path):
     html = paths[2].read_text()
     assert html.count("<img src='data:image/png;base64,") == 3
     assert "<table" in html and "capf-improved" in html
+    header = html[html.index("<thead>") : html.index("</thead>")]
+    assert header.split("<th>")[1].startswith("controller")  # no index column
 
 
 def test_step_time_columns_are_the_means_over_runs_of_each_runs_statistic():
