@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy.linalg import solve_discrete_are
@@ -203,3 +205,44 @@ def test_particle_filter_weights_an_unlikely_observation_without_underflow():
     before = pf.particles[:, 0].copy()
     pf.update(4.0)
     assert pf.predict(0)[0] > np.quantile(before, 0.999)
+
+
+def test_autoregressive_history_keeps_the_newest_window_in_order():
+    a = AutoregressiveDeckPredictor(1.0, 2, 1.0, 20.0)  # one sample a step, 20 kept
+    assert a.capacity == 20
+    for v in range(1, 6):
+        a.update(float(v))
+    np.testing.assert_array_equal(a._recent(), [1.0, 2.0, 3.0, 4.0, 5.0])
+    for v in range(6, 51):
+        a.update(float(v))
+    np.testing.assert_array_equal(a._recent(), np.arange(31.0, 51.0))
+
+
+def test_autoregressive_refits_every_step_s_once_enough_samples_exist(monkeypatch):
+    """A refit every ``step_s`` (stride 12 at 0.25 s / 0.02 s): 100 updates, 8 refits; an
+    AR(2) is fitted from p + 10 = 12 decimated samples on, not from 11."""
+    a = AutoregressiveDeckPredictor(DT, 2, 0.25, 120.0)
+    calls = []
+    fit = a._fit
+    monkeypatch.setattr(a, "_fit", lambda: calls.append(a.count) or fit())
+    for k in range(100):
+        a.update(math.sin(0.1 * k))
+    assert calls == [12 * i for i in range(1, 9)]
+    b = AutoregressiveDeckPredictor(1.0, 2, 1.0, 120.0)  # every sample is a decimated one
+    for k in range(11):
+        b.update(math.sin(0.3 * k))
+    assert b.coef is None
+    b.update(math.sin(0.3 * 11))
+    assert b.coef is not None
+
+
+def test_autoregressive_window_is_long_enough_for_its_fit():
+    """A 1 s window holds 4 decimated samples, too few for an AR(8): the window is extended
+    to ``stride (p + 12)`` samples, so the predictor still fits and extrapolates exactly."""
+    a = AutoregressiveDeckPredictor(DT, 8, 0.25, 1.0)
+    t = np.arange(0, 30.0, DT)
+    z = 0.8 * np.sin(2 * np.pi * t / 9.0)
+    for v in z[:-10]:
+        a.update(v)
+    assert a.coef is not None
+    np.testing.assert_allclose(a.predict(9), z[-11:-1], atol=5e-3)
