@@ -246,3 +246,19 @@ def test_autoregressive_window_is_long_enough_for_its_fit():
         a.update(v)
     assert a.coef is not None
     np.testing.assert_allclose(a.predict(9), z[-11:-1], atol=5e-3)
+
+
+def test_particle_filter_draws_independent_process_noise_for_every_particle():
+    """From a cloud at rest, one propagation leaves each particle at ``L_d n`` with its own
+    two standard normals ``n``: the covariance is ``L_d L_d^T`` and one particle's rate is
+    uncorrelated with the next particle's heave (shared draws would correlate them)."""
+    model = DeckHeaveModel(wave_height_m=3.0)
+    n = 20_000
+    pf = ParticleDeckPredictor(model, DT, 0.05, n, np.random.default_rng(4))
+    pf.particles[:] = 0.0
+    pf.update(None)
+    _, l_d = model.discretize(DT)
+    z = np.linalg.solve(l_d, pf.particles.T).T  # back to the standard normals
+    assert np.all(np.abs(np.cov(z.T) - np.eye(2)) < 5 / np.sqrt(n))
+    cross = np.corrcoef(z[:-1, 1], z[1:, 0])[0, 1]
+    assert abs(cross) < 5 / np.sqrt(n)
