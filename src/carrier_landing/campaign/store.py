@@ -73,6 +73,19 @@ class RunStore:
         self.runs_dir = prepare_out_dir(self.directory / "runs")
         self.discarded: list[Path] = []  # broken run files deleted by :meth:`done`
         self.errored: set[tuple[str, str, int]] = set()  # runs on disk with status error
+        self.unreadable: list[Path] = []  # run files left out by :meth:`read_all`
+
+    def _scan(self):
+        """``(path, key, row)`` of every ``*.parquet`` in ``runs/``, in name order: ``key``
+        is ``None`` for a name that is no run's, ``row`` is ``None`` for a file that does not
+        read back as that run (:func:`read_run_file`)."""
+        for p in sorted(self.runs_dir.glob("*.parquet")):
+            parts = p.stem.split("__")
+            if not (len(parts) == 3 and parts[2].isdigit()):
+                yield p, None, None
+                continue
+            key = (parts[0], parts[1], int(parts[2]))
+            yield p, key, read_run_file(p, key)
 
     def remove_temporary_files(self) -> list[Path]:
         """Delete what interrupted atomic writes left in the campaign folder and ``runs/``."""
@@ -103,12 +116,9 @@ class RunStore:
         is flown again).
         """
         keys = set()
-        for p in sorted(self.runs_dir.glob("*.parquet")):
-            parts = p.stem.split("__")
-            if not (len(parts) == 3 and parts[2].isdigit()):
+        for p, key, row in self._scan():
+            if key is None:
                 continue
-            key = (parts[0], parts[1], int(parts[2]))
-            row = read_run_file(p, key)
             if row is None:
                 p.unlink(missing_ok=True)
                 self.discarded.append(p)
@@ -130,16 +140,9 @@ class RunStore:
     def read_all(self) -> pd.DataFrame:
         """Every run file that reads back whole, as one frame (a broken file is left out and
         listed in :attr:`unreadable`; resuming the campaign flies its run again)."""
-        self.unreadable: list[Path] = []
+        self.unreadable = []
         rows = []
-        for p in sorted(self.runs_dir.glob("*.parquet")):
-            parts = p.stem.split("__")
-            key = (
-                (parts[0], parts[1], int(parts[2]))
-                if len(parts) == 3 and parts[2].isdigit()
-                else None
-            )
-            row = read_run_file(p, key) if key is not None else None
+        for p, _, row in self._scan():
             if row is None:
                 self.unreadable.append(p)
             else:
