@@ -63,6 +63,7 @@ __all__ = [
     "INFO_NAMES",
     "PARALLEL_MIN_PARTICLES",
     "CapfController",
+    "adapt_temperature",
     "CapfSettings",
     "build_capf_settings",
 ]
@@ -108,6 +109,17 @@ def build_capf_settings(
         barrier_sigma=config.barrier_sigma,
         parallel=bool(parallel),
     )
+
+
+def adapt_temperature(temperature: float, ess_fraction: float, target: float) -> float:
+    """The next ``lambda`` towards a target effective-sample-size fraction (the CAPF's and
+    MPPI's rule): ``lambda sqrt(target / max(ESS / N, 1e-3))``, kept in ``[1e-9, 1e9]``.
+
+    It raises ``lambda`` when too few samples carry weight and lowers it otherwise (the
+    square root: half the step in ``log lambda`` that would match the ratio at once).
+    """
+    ratio = target / max(ess_fraction, 1e-3)
+    return float(np.clip(temperature * ratio**0.5, 1e-9, 1e9))
 
 
 class CapfController:
@@ -240,8 +252,8 @@ class CapfController:
             )
         if self.target_ess_fraction is not None and info["fallback"] == 0.0:
             fraction = info["ess_first_moves"] / self.settings.num_particles
-            # Raise lambda when too few first moves carry weight, lower it otherwise.
-            ratio = self.target_ess_fraction / max(fraction, 1e-3)
-            self.temperature = float(np.clip(self.temperature * ratio**0.5, 1e-9, 1e9))
+            self.temperature = adapt_temperature(
+                self.temperature, fraction, self.target_ess_fraction
+            )
         info["solve_time_s"] = time.perf_counter() - start
         return control, info

@@ -10,7 +10,9 @@ The virtual estimation problem and the readings of the paper chosen here are sta
    at ``t < H_c`` (i.i.d. around trim, or ``u_{t-1} + N(0, sigma^2)``, Eqs. 30-32) and, with
    hard inputs, projected onto the box-and-increment set (Eq. 36); after the last move the
    control is held; ``x_{t+1} = RK4(x~_t, u_t)`` and the log-weight gains
-   ``-J_t / lambda - sum phi(g)^2 / (2 sigma_eta^2)`` (stage cost, Eqs. 33-35);
+   ``-J_t / lambda - sum phi(g)^2 / (2 sigma_eta^2)`` (stage cost, Eqs. 33-35), the step
+   and its cost computed by :func:`~carrier_landing.control.rollout.stage_transition`,
+   the one horizon step that MPPI's rollouts use too;
 3. the weights are normalised and resampled (systematic or multinomial) when the effective
    sample size falls below ``resample_threshold * N`` (never after the last stage);
 4. *smoothing* of the first moves: ``genealogy`` (a first move's weight is the total final
@@ -35,28 +37,20 @@ import numpy as np
 from numba import njit, prange
 from numba.extending import register_jitable
 
-from carrier_landing.aircraft.integrate import rk4_tuple
 from carrier_landing.control.capf_types import (
     INFO,
     INPUTS_HARD,
-    INPUTS_SOFT,
     OUTPUT_MEAN,
     PRIOR_INCREMENTAL,
     RESAMPLING_SYSTEMATIC,
     SMOOTHER_GENEALOGY,
 )
-from carrier_landing.control.problem import (
-    input_margins,
-    load_penalty,
-    project_control,
-    stage_cost_and_margins,
-    state_margins,
-)
+from carrier_landing.control.problem import project_control, state_margins
+from carrier_landing.control.rollout import stage_transition
 from carrier_landing.smc import (
     effective_sample_size,
     multinomial_resample,
     normalize_log_weights,
-    softplus_barrier,
     systematic_resample,
 )
 
@@ -279,40 +273,15 @@ def _propagate_particle(s, problem, aircraft, inputs, ws, t, j, scales):
     UC[t + 1, j, 0] = ue
     UC[t + 1, j, 1] = ut
     control = (ue, ut)
-    nxt = rk4_tuple(XT[t + 1, j], control, wind_x, wind_h, aircraft, problem.dt, s.substeps)
+    nxt, cost, penalty = stage_transition(
+        s, problem, aircraft, XT[t + 1, j], control, (pu_e, pu_t), deck[t + 1], wind_x, wind_h
+    )
     for d in range(6):
         X[t + 1, j, d] = nxt[d]
-    cost, margins = stage_cost_and_margins(
-        nxt, control, (pu_e, pu_t), deck[t + 1], wind_x, wind_h, problem
-    )
-    if problem.q_load > 0.0:
-        cost += load_penalty(nxt, control, wind_x, wind_h, aircraft, problem)
-    if not math.isfinite(cost):
-        cost = np.inf
-    penalty = 0.0
-    for g in margins:
-        penalty += barrier_square(g, s.barrier_alpha, s.barrier_beta)
-    if s.input_constraints == INPUTS_SOFT:
-        for g in input_margins(control, (pu_e, pu_t), problem):
-            penalty += barrier_square(g, s.barrier_alpha, s.barrier_beta)
     costs[t + 1, j] = costs[t, p] + cost
     parents[t + 1, j] = p
     roots[t + 1, j] = j if t == 0 else roots[t, p]
     lw_new[j] = lw[p] - cost * scales.inv_temperature - penalty * scales.inv_two_sigma2
-
-
-@register_jitable
-def barrier_square(g, alpha, beta):
-    """``phi(g)^2`` of the softplus barrier (Eq. 33), set to 0 where ``beta g < -8``.
-
-    There ``phi^2 < 1.2e-7 / alpha^2`` (a change below 1e-6 in a log-weight with the default
-    ``sigma_eta``): nothing that moves a weight, and skipping it saves an exponential and a
-    logarithm for each of the many margins far from their limits.
-    """
-    if beta * g < -8.0:
-        return 0.0
-    phi = softplus_barrier(g, alpha, beta)
-    return phi * phi
 
 
 # The forward stage on one core and on all: the loop differs, the body is one function.

@@ -1,0 +1,116 @@
+"""The rollout of sampled controls over the horizon and its cost: one definition shared by
+the sampling controllers (the CAPF kernel and MPPI).
+
+A horizon step of any sampled control (:func:`stage_transition`) is: the RK4 step of the
+one model (``aircraft/model.py``, Eq. 1) from the state with the control held, the stage
+cost of :mod:`carrier_landing.control.problem` at the state reached (plus the soft
+load-factor limit when ``q_load > 0``), and the constraint penalty ``sum phi(g)^2`` of the
+softplus barrier (Eq. 33) over the state margins, and over the input margins too when the
+input limits are soft. :func:`rollout_sequence` chains it over a whole control sequence
+(MPPI's rollout of one perturbed sequence). The CAPF calls :func:`stage_transition` once per
+particle and stage, not :func:`rollout_sequence`: between two stages its particles are
+resampled, so a particle's path is only known stage by stage.
+
+The ``settings`` argument is any NamedTuple with the fields ``substeps``,
+``barrier_alpha``, ``barrier_beta`` and ``input_constraints`` (``INPUTS_SOFT`` or
+``INPUTS_HARD`` of :mod:`carrier_landing.control.capf_types`): the CAPF's and MPPI's
+settings both have them, and Numba compiles one specialisation for each.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba.extending import register_jitable
+
+from carrier_landing.aircraft.integrate import rk4_tuple
+from carrier_landing.control.capf_types import INPUTS_SOFT
+from carrier_landing.control.problem import input_margins, load_penalty, stage_cost_and_margins
+from carrier_landing.smc import softplus_barrier
+
+
+@register_jitable
+def barrier_square(g, alpha, beta):
+    """``phi(g)^2`` of the softplus barrier (Eq. 33), set to 0 where ``beta g < -8``.
+
+    There ``phi^2 < 1.2e-7 / alpha^2`` (a change below 1e-6 in a log-weight with the default
+    ``sigma_eta``): nothing that moves a weight, and skipping it saves an exponential and a
+    logarithm for each of the many margins far from their limits.
+    """
+    if beta * g < -8.0:
+        return 0.0
+    phi = softplus_barrier(g, alpha, beta)
+    return phi * phi
+
+
+@register_jitable
+def stage_transition(
+    settings, problem, aircraft, state, control, previous_control, deck_heave_m, wind_x, wind_h
+):
+    """One horizon step of a sampled control: ``(x_{t+1}, J_t, sum phi(g)^2)``.
+
+    Args:
+        settings: the fields named in the module docstring.
+        problem: the shared :class:`~carrier_landing.control.problem.ProblemParams`.
+        aircraft: the controller's aircraft model parameters.
+        state: ``x_t`` (a 6-array or 6-tuple).
+        control: ``u_t = (delta_e, delta_t)``, held over the step (a 2-tuple).
+        previous_control: ``u_{t-1}`` (a 2-tuple), for the increment cost and margins.
+        deck_heave_m: the predicted deck heave at ``t + 1``.
+        wind_x: horizontal wind (m/s), held.
+        wind_h: vertical wind (m/s, up), held.
+
+    Returns:
+        The state reached (a 6-tuple), the stage cost ``J_t`` at it (``inf`` where not
+        finite) and the barrier penalty ``sum phi(g)^2`` of its margins.
+    """
+    nxt = rk4_tuple(state, control, wind_x, wind_h, aircraft, problem.dt, settings.substeps)
+    cost, margins = stage_cost_and_margins(
+        nxt, control, previous_control, deck_heave_m, wind_x, wind_h, problem
+    )
+    if problem.q_load > 0.0:
+        cost += load_penalty(nxt, control, wind_x, wind_h, aircraft, problem)
+    if not math.isfinite(cost):
+        cost = np.inf
+    alpha, beta = settings.barrier_alpha, settings.barrier_beta
+    penalty = 0.0
+    for g in margins:
+        penalty += barrier_square(g, alpha, beta)
+    if settings.input_constraints == INPUTS_SOFT:
+        for g in input_margins(control, previous_control, problem):
+            penalty += barrier_square(g, alpha, beta)
+    return nxt, cost, penalty
+
+
+@register_jitable
+def rollout_sequence(
+    settings, problem, aircraft, state, controls, previous_control, deck, wind_x, wind_h, states
+):
+    """Roll a control sequence out over the horizon: ``(sum_t J_t, sum_t sum phi(g)^2)``.
+
+    Args:
+        settings, problem, aircraft: as :func:`stage_transition`.
+        state: the start ``x_k``, shape ``(6,)``.
+        controls: the moves ``u_k .. u_{k+H-1}``, shape ``(H, 2)``, each held one step.
+        previous_control: ``u_{k-1}``, shape ``(2,)``.
+        deck: predicted deck heave at ``k .. k+H``, shape ``(H+1,)``.
+        wind_x, wind_h: the wind (m/s), held over the horizon.
+        states: written with ``x_k .. x_{k+H}``, shape ``(H+1, 6)``.
+    """
+    for d in range(6):
+        states[0, d] = state[d]
+    prev = (previous_control[0], previous_control[1])
+    cost_sum = 0.0
+    penalty_sum = 0.0
+    for t in range(controls.shape[0]):
+        control = (controls[t, 0], controls[t, 1])
+        nxt, cost, penalty = stage_transition(
+            settings, problem, aircraft, states[t], control, prev, deck[t + 1], wind_x, wind_h
+        )
+        for d in range(6):
+            states[t + 1, d] = nxt[d]
+        cost_sum += cost
+        penalty_sum += penalty
+        prev = control
+    return cost_sum, penalty_sum
