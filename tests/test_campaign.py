@@ -34,7 +34,7 @@ def _scenario():
 
 def _rows(directory):
     frame = pd.read_parquet(directory / "runs")
-    frame = frame.sort_values(["controller", "wind", "run"]).reset_index(drop=True)
+    frame = frame.sort_values(["scenario", "controller", "wind", "run"]).reset_index(drop=True)
     return frame.drop(columns=[c for c in TIMING if c in frame.columns])
 
 
@@ -248,7 +248,10 @@ def test_resume_with_a_different_campaign_is_refused(tmp_path):
 @pytest.mark.parametrize(
     "args, fragment",
     [
-        (["--controllers", "capf,mppi"], "mppi"),
+        (["--controllers", "capf,no-such-controller"], "no-such-controller"),
+        (["--scenarios", "paper,storm"], "--scenarios: 'storm' not allowed; choose from paper"),
+        (["--scenarios", "paper,paper"], "--scenarios lists a name twice"),
+        (["--scenarios", "paper", "--scenario", "realistic"], "--scenario or --scenarios"),
         (["--winds", "storm"], "storm"),
         (["--runs", "0"], "--runs"),
         (["--seed", "-1"], "--seed"),
@@ -278,6 +281,7 @@ def test_run_files_share_one_schema_so_the_folder_reads_as_one_table(tmp_path):
     store = RunStore(tmp_path)
     store.write(
         {
+            "scenario": "paper",
             "controller": "capf",
             "wind": "light",
             "run": 0,
@@ -289,6 +293,7 @@ def test_run_files_share_one_schema_so_the_folder_reads_as_one_table(tmp_path):
     )
     store.write(
         {
+            "scenario": "paper",
             "controller": "capf",
             "wind": "light",
             "run": 1,
@@ -304,7 +309,8 @@ def test_run_files_share_one_schema_so_the_folder_reads_as_one_table(tmp_path):
     assert frame["waveoff_time_s"].isna().sum() == 1
     assert np.isnan(frame.sort_values("run")["landing_error_m"].iloc[1])
     with pytest.raises(ValueError, match="schema"):
-        store.write({"controller": "capf", "wind": "light", "run": 2, "bogus": 1})
+        store.write({"scenario": "paper", "controller": "capf", "wind": "light", "run": 2,
+                     "bogus": 1})  # fmt: skip
 
 
 @pytest.mark.parametrize(
@@ -426,3 +432,46 @@ def test_the_campaign_command_exits_1_when_a_run_raised(tmp_path):
     proc = subprocess.run([str(CLI), *args], capture_output=True, text=True, timeout=180)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "1 already done, 1 to run, 1 of them again after an error" in proc.stdout
+
+
+def test_one_campaign_flies_both_scenarios_on_common_random_numbers(tmp_path):
+    """``--scenarios paper,realistic``: every controller, wind and run in each scenario;
+    run ``i`` has the same seed for every controller (and the one-scenario seed); the run
+    files and the report are keyed by scenario; a resume finds everything done."""
+    out = tmp_path / "both"
+    args = ["campaign", "--controllers", "capf-improved,hold-trim", "--winds", "light",
+            "--runs", "2", "--seed", "9", "--workers", "0", "--scenarios", "paper,realistic",
+            "--config", str(_config(tmp_path)), "--out", str(out)]  # fmt: skip
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "8 runs, 0 already done, 8 to run" in result.output
+    runs = _rows(out)
+    assert len(runs) == 8
+    assert sorted(set(runs["scenario"])) == ["paper", "realistic"]
+    for key, g in runs.groupby(["scenario", "controller"]):
+        assert list(g["seed"]) == [run_seed(9, "light", r) for r in range(2)], key
+    names = sorted(p.name for p in (out / "runs").iterdir())
+    assert names[0] == "paper__capf-improved__light__000000.parquet"
+    assert names[-1] == "realistic__hold-trim__light__000001.parquet"
+    # The realistic scenario really is the realistic one (its own aircraft), per run.
+    assert set(runs.loc[runs["scenario"] == "realistic", "aircraft"]) == {"silver-fox"}
+    assert set(runs.loc[runs["scenario"] == "paper", "aircraft"]) == {"paper"}
+    table = pd.read_csv(out / "table4.csv")
+    assert list(table["scenario"]) == ["paper", "paper", "realistic", "realistic"]
+    html = (out / "report.html").read_text()
+    assert html.count("<table") == 2
+    again = CliRunner().invoke(app, args)
+    assert again.exit_code == 0, again.output
+    assert "8 runs, 8 already done, 0 to run" in again.output
+    # Another set of scenarios is another campaign: refused, naming what differs.
+    other = [a if a != "paper,realistic" else "paper" for a in args]
+    refused = CliRunner().invoke(app, other)
+    assert refused.exit_code == 2 and "differs in: scenarios" in refused.output
+
+
+def test_scenario_objects_must_be_distinct_named_scenarios(tmp_path):
+    with pytest.raises(ConfigError, match="'paper' given twice"):
+        run_campaign([_scenario(), _scenario()], ["capf"], ["light"], 1, 1, tmp_path / "c")
+    with pytest.raises(ConfigError, match="at least one scenario"):
+        run_campaign([], ["capf"], ["light"], 1, 1, tmp_path / "c")
+    assert not (tmp_path / "c").exists()

@@ -92,12 +92,14 @@ def _cell(table, controller, wind):
 def test_table4_light_wind_by_hand():
     runs, _ = _runs()
     table = table4(runs)
+    # The report's fixed order: wind, then controllers in palette order.
     assert list(table[["wind", "controller"]].itertuples(index=False, name=None)) == [
-        ("light", "capf"),
         ("light", "capf-improved"),
-        ("severe", "capf"),
+        ("light", "capf"),
         ("severe", "capf-improved"),
+        ("severe", "capf"),
     ]
+    assert set(table["scenario"]) == {"paper"}  # rows without a scenario: one paper campaign
 
     ref = _cell(table, "capf-improved", "light")
     assert (ref["runs"], ref["errors"], ref["crashes"], ref["wave_offs"]) == (6, 1, 1, 0)
@@ -110,7 +112,7 @@ def test_table4_light_wind_by_hand():
     assert ref["success_rate"] == pytest.approx(0.8, rel=1e-12)
     low, high = _wilson_by_hand(4, 5)
     assert (ref["success_ci_low"], ref["success_ci_high"]) == pytest.approx((low, high), 1e-9)
-    assert np.isnan(ref["diff_pairs"]) and np.isnan(ref["landing_error_diff_vs_capf_improved_m"])
+    assert np.isnan(ref["pairs"]) and np.isnan(ref["landing_error_diff_m"])
 
     capf = _cell(table, "capf", "light")
     assert (capf["runs"], capf["errors"], capf["crashes"], capf["wave_offs"]) == (6, 0, 0, 1)
@@ -122,11 +124,11 @@ def test_table4_light_wind_by_hand():
     assert (capf["success_ci_low"], capf["success_ci_high"]) == pytest.approx((low, high), 1e-9)
     assert (capf["paper_landing_error_m"], capf["paper_rmse_m"]) == (0.046, 0.0384)
     # Pairs where both landed: runs 0, 1, 3, each exactly +0.0625 m.
-    assert capf["diff_pairs"] == 3
+    assert capf["pairs"] == 3
     diff = (
-        capf["landing_error_diff_vs_capf_improved_m"],
-        capf["diff_ci_low_m"],
-        capf["diff_ci_high_m"],
+        capf["landing_error_diff_m"],
+        capf["landing_error_diff_ci_low_m"],
+        capf["landing_error_diff_ci_high_m"],
     )
     assert diff == (0.0625, 0.0625, 0.0625)
 
@@ -160,11 +162,12 @@ def test_table4_severe_wind_paired_difference_matches_the_normal_theory():
     # have sample mean 0.02 and sd 0.01 by construction; the 95 % interval of the mean of
     # 400 normal values is 0.02 +/- 1.96 * 0.01 / 20, and the bootstrap should agree within
     # 10 % of that half-width (its Monte Carlo error with 4000 resamples is about 2 %).
-    assert capf["diff_pairs"] == N_SEVERE
-    assert capf["landing_error_diff_vs_capf_improved_m"] == pytest.approx(DIFF_MEAN, rel=1e-9)
+    assert capf["pairs"] == N_SEVERE
+    assert capf["landing_error_diff_m"] == pytest.approx(DIFF_MEAN, rel=1e-9)
     half = Z95 * DIFF_SD / math.sqrt(N_SEVERE)
-    assert capf["diff_ci_low_m"] == pytest.approx(DIFF_MEAN - half, abs=0.1 * half)
-    assert capf["diff_ci_high_m"] == pytest.approx(DIFF_MEAN + half, abs=0.1 * half)
+    low, high = capf["landing_error_diff_ci_low_m"], capf["landing_error_diff_ci_high_m"]
+    assert low == pytest.approx(DIFF_MEAN - half, abs=0.1 * half)
+    assert high == pytest.approx(DIFF_MEAN + half, abs=0.1 * half)
 
 
 def test_table4_cell_where_every_run_raised_has_no_success_rate():
@@ -296,8 +299,9 @@ def test_one_landing_has_no_standard_deviation():
 
 
 def test_write_report_writes_the_table_three_ways(tmp_path):
-    """The CSV reads back as the table (no index column), the Markdown has one line per
-    row between a header and a rule, and the HTML holds the table and three figures."""
+    """The CSV reads back as the table (no index column), the Markdown has one table of
+    one line per row under a header and a rule, and the HTML holds the table and three
+    figures."""
     from carrier_landing.campaign.report import write_report
 
     runs, _ = _runs()
@@ -308,25 +312,24 @@ def test_write_report_writes_the_table_three_ways(tmp_path):
     paths = write_report(tmp_path, runs, spec)
     assert [p.name for p in paths] == ["table4.csv", "table4.md", "report.html"]
     assert all(p.parent == tmp_path and p.is_file() for p in paths)
-    expected = table4(runs)
+    expected = table4(runs, seed=1)
     back = pd.read_csv(paths[0])
     assert list(back.columns) == list(expected.columns)
     pd.testing.assert_frame_equal(back, expected, check_dtype=False)
     md = paths[1].read_text().splitlines()
-    assert len(md) == 2 + len(expected)
-    assert all(line.startswith("| ") and line.endswith(" |") for line in md[:1] + md[2:])
-    assert md[0].split(" | ")[0] == "| controller"
-    # Numbers at 4 significant digits, missing values as empty cells.
+    rows = [line for line in md if line.startswith("| ")]
+    assert len(rows) == 1 + len(expected)  # the header and one line per row
+    assert md[0] == "## Paper scenario (the paper's literal setting)"
     ref = next(line for line in md if line.startswith("| capf-improved | light"))
     cells = [c.strip() for c in ref.strip("|").split("|")]
-    assert cells[list(expected.columns).index("paper_landing_error_m")] == "0.014"
-    assert cells[list(expected.columns).index("diff_ci_low_m")] == ""
+    header = [c.strip() for c in rows[0].strip("|").split("|")]
+    # The paper's 0.014 m, in mm at 0.1 mm; the reference row has no difference of its own.
+    assert cells[header.index("Paper landing error, mm")] == "14.0"
+    assert cells[header.index("Δ landing error vs capf-improved, mm (95 % CI)")] == "reference"
     assert "nan" not in "\n".join(md)
     html = paths[2].read_text()
-    assert html.count("<img src='data:image/png;base64,") == 3
+    assert html.count("<img alt=") == 3 and html.count("src='data:image/png;base64,") == 3
     assert "<table" in html and "capf-improved" in html
-    header = html[html.index("<thead>") : html.index("</thead>")]
-    assert header.split("<th>")[1].startswith("controller")  # no index column
 
 
 def test_step_time_columns_are_the_means_over_runs_of_each_runs_statistic():
@@ -367,8 +370,8 @@ def test_pairs_need_the_reference_landed_and_every_other_controller_gets_a_diffe
     table = table4(pd.DataFrame(rows))
     for other in ("capf", "nmpc-ipopt"):
         cell = _cell(table, other, "light")
-        assert cell["diff_pairs"] == 2  # runs 0 and 3 only
-        assert cell["landing_error_diff_vs_capf_improved_m"] == pytest.approx(0.25)
+        assert cell["pairs"] == 2  # runs 0 and 3 only
+        assert cell["landing_error_diff_m"] == pytest.approx(0.25)
     ref = _cell(table, "capf-improved", "light")
     assert (ref["wave_offs"], ref["crashes"], ref["errors"]) == (1, 0, 0)
-    assert math.isnan(ref["landing_error_diff_vs_capf_improved_m"])
+    assert math.isnan(ref["landing_error_diff_m"])

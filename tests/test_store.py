@@ -17,6 +17,7 @@ from carrier_landing import output
 from carrier_landing.campaign.campaign import run_campaign
 from carrier_landing.campaign.store import ROW_SCHEMA, RunStore
 from carrier_landing.config import ScenarioConfig, with_overrides
+from carrier_landing.errors import ConfigError
 from carrier_landing.output import (
     TEMP_NAME,
     OutputFolder,
@@ -47,9 +48,11 @@ def test_result_files_get_the_permissions_of_the_umask(tmp_path, umask, mask, ex
     write_json({"a": 1}, tmp_path / "a.json")
     write_text("x", tmp_path / "a.txt")
     write_parquet(pd.DataFrame({"x": [1.0]}), tmp_path / "a.parquet")
-    RunStore(tmp_path / "c").write({"controller": "capf", "wind": "light", "run": 0})
+    RunStore(tmp_path / "c").write(
+        {"scenario": "paper", "controller": "capf", "wind": "light", "run": 0}
+    )
     files = [tmp_path / n for n in ("a.json", "a.txt", "a.parquet")]
-    files.append(tmp_path / "c" / "runs" / "capf__light__000000.parquet")
+    files.append(tmp_path / "c" / "runs" / "paper__capf__light__000000.parquet")
     assert {f.name: _mode(f) for f in files} == {f.name: expected for f in files}
 
 
@@ -120,7 +123,7 @@ def test_resume_removes_leftovers_and_flies_broken_or_errored_runs_again(tmp_pat
     run_campaign(_scenario(), out=out, log=lambda _: None, **common)
     expected = _rows(out)  # the uninterrupted campaign
     runs = out / "runs"
-    name = "capf-improved__calm__{:06d}.parquet".format
+    name = "paper__capf-improved__calm__{:06d}.parquet".format
     # 1: truncated; 2: empty; 3: the row of run 0 under run 3's name; 4: another schema;
     # 5: a run that ended in error. Run 0 is intact.
     data = (runs / name(1)).read_bytes()
@@ -189,7 +192,7 @@ def test_report_leaves_out_a_broken_run_file_with_a_warning(tmp_path):
     out = tmp_path / "campaign"
     common = dict(controllers=["capf-improved"], winds=["calm"], runs=2, seed=4)
     run_campaign(_scenario(), out=out, log=lambda _: None, **common)
-    broken = out / "runs" / "capf-improved__calm__000001.parquet"
+    broken = out / "runs" / "paper__capf-improved__calm__000001.parquet"
     broken.write_bytes(broken.read_bytes()[:40])
     exe = Path(sys.executable).parent / "carrier-landing"
     proc = subprocess.run([exe, "report", str(out)], capture_output=True, text=True)
@@ -198,3 +201,90 @@ def test_report_leaves_out_a_broken_run_file_with_a_warning(tmp_path):
     assert str(broken) in proc.stderr and "left out" in proc.stderr
     table = pd.read_csv(out / "table4.csv")
     assert table.loc[0, "runs"] == 1
+
+
+def _row(scenario, controller, wind, run, status="landed", **values) -> dict:
+    return {"scenario": scenario, "controller": controller, "wind": wind, "run": run,
+            "status": status, "seed": 7 + run, **values}  # fmt: skip
+
+
+def test_run_files_are_named_by_scenario_and_both_scenarios_keep_their_runs(tmp_path):
+    store = RunStore(tmp_path)
+    for scenario in ("paper", "realistic"):
+        for run in range(2):
+            store.write(_row(scenario, "my_mod:Ctl", "light", run, landing_error_m=run))
+    names = sorted(p.name for p in (tmp_path / "runs").iterdir())
+    assert names == [
+        f"{s}__my%5Fmod%3ACtl__light__{r:06d}.parquet"
+        for s in ("paper", "realistic")
+        for r in range(2)
+    ]
+    assert store.done() == {(s, "my_mod:Ctl", "light", r) for s in ("paper", "realistic")
+                            for r in range(2)}  # fmt: skip
+    frame = store.read_all()
+    assert list(frame["scenario"]) == ["paper", "paper", "realistic", "realistic"]
+    with pytest.raises(ValueError, match=r"lacks its key fields \['scenario'\]"):
+        store.write({"controller": "capf", "wind": "light", "run": 0})
+    # A file whose row names another scenario than its file name is no run of that name.
+    (tmp_path / "runs" / names[0]).rename(tmp_path / "runs" / names[0].replace("paper", "zz"))
+    assert ("zz", "my_mod:Ctl", "light", 0) not in store.done()
+    assert store.discarded and store.discarded[0].name.startswith("zz__")
+
+
+def _legacy_campaign(directory: Path) -> None:
+    """A directory of the one-scenario layout, as the earlier version wrote it: a spec with
+    a ``scenario`` table, run files ``<controller>__<wind>__<run>.parquet``, an errored
+    run without a scenario name."""
+    (directory / "runs").mkdir(parents=True)
+    spec = {"controllers": ["capf-improved", "hold-trim"], "winds": ["calm"], "runs": 2,
+            "seed": 4, "scenario": {"scenario": "paper", "initial_x_m": -250.0}}  # fmt: skip
+    write_json(spec, directory / "campaign.json")
+    rows = [
+        _row("paper", "capf-improved", "calm", 0, landing_error_m=0.01, rmse_m=0.02),
+        _row("paper", "capf-improved", "calm", 1, landing_error_m=0.03, rmse_m=0.02),
+        _row("paper", "hold-trim", "calm", 0, landing_error_m=0.11, rmse_m=0.2),
+        _row(None, "hold-trim", "calm", 1, "error", error="RuntimeError: x"),
+    ]
+    for row in rows:
+        path = directory / "runs" / f"{row['controller']}__calm__{row['run']:06d}.parquet"
+        table = pa.Table.from_pylist([{k: row.get(k) for k in ROW_SCHEMA.names}], ROW_SCHEMA)
+        pq.write_table(table, path)
+
+
+def test_a_directory_of_the_earlier_layout_is_reported_but_not_resumed(tmp_path):
+    import subprocess
+    import sys
+
+    from carrier_landing.campaign.store import read_campaign
+
+    out = tmp_path / "old"
+    _legacy_campaign(out)
+    frame = read_campaign(out)
+    assert list(frame["scenario"]) == ["paper"] * 4
+    assert list(frame["status"]) == ["landed", "landed", "landed", "error"]
+    exe = Path(sys.executable).parent / "carrier-landing"
+    proc = subprocess.run([exe, "report", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    table = pd.read_csv(out / "table4.csv")
+    assert list(table["runs"]) == [2, 2] and list(table["errors"]) == [0, 1]
+    assert table.loc[1, "landing_error_diff_m"] == pytest.approx(0.1, rel=1e-12)  # run 0
+    before = sorted(p.name for p in (out / "runs").iterdir())
+    with pytest.raises(ConfigError, match="layout 1.*carrier-landing report.*new --out"):
+        run_campaign(_scenario(), ["capf-improved"], ["calm"], 2, 4, out, log=lambda _: None)
+    assert sorted(p.name for p in (out / "runs").iterdir()) == before
+
+
+def test_a_spec_of_an_unknown_layout_is_one_clear_line(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "future"
+    out.mkdir()
+    write_json({"layout": 3, "scenarios": {}}, out / "campaign.json")
+    exe = Path(sys.executable).parent / "carrier-landing"
+    proc = subprocess.run([exe, "report", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "has layout 3" in proc.stderr and "allowed: 2" in proc.stderr
+    assert "Traceback" not in proc.stderr and sorted(p.name for p in out.iterdir()) == [
+        "campaign.json"
+    ]

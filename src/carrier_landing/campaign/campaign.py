@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -12,7 +12,7 @@ import pandas as pd
 
 from carrier_landing.campaign.report import write_report
 from carrier_landing.campaign.runner import check_setup, connect, execute
-from carrier_landing.campaign.store import RunStore, read_campaign
+from carrier_landing.campaign.store import LAYOUT, RunStore, check_resumable, read_campaign
 from carrier_landing.config import ScenarioConfig
 from carrier_landing.environment.wind import WIND_SCALE_NAMES
 from carrier_landing.errors import ConfigError
@@ -54,8 +54,31 @@ def _check_arguments(runs: int, seed: int, workers: int, out, scheduler) -> Path
     return out
 
 
-def _tasks_to_run(store: RunStore, spec: dict, mode: str, log) -> list[tuple[str, str, int]]:
-    """Save (or check) the spec, clean up after an interruption, and list the runs left."""
+def scenario_set(scenario: ScenarioConfig | Sequence[ScenarioConfig]) -> dict[str, dict]:
+    """Name -> data of the campaign's scenarios, in the given order; each named scenario
+    (``ScenarioConfig.scenario``: paper, realistic) at most once."""
+    configs = [scenario] if isinstance(scenario, ScenarioConfig) else list(scenario)
+    if not configs:
+        raise ConfigError("scenarios: give at least one scenario (paper, realistic)")
+    out: dict[str, dict] = {}
+    for config in configs:
+        if not isinstance(config, ScenarioConfig):
+            raise ConfigError(
+                f"scenarios: expected ScenarioConfig objects; got {type(config).__name__}"
+            )
+        if config.scenario in out:
+            raise ConfigError(
+                f"scenarios: {config.scenario!r} given twice; each named scenario at most once"
+            )
+        out[config.scenario] = config.model_dump(mode="json")
+    return out
+
+
+def _tasks_to_run(store: RunStore, spec: dict, mode: str, log) -> list[tuple[str, str, str, int]]:
+    """Save (or check) the spec, clean up after an interruption, and list the runs left.
+
+    Tasks go scenario by scenario, wind by wind, run by run, every controller of a run
+    together (an interrupted campaign has its pairs)."""
     store.check_or_save_spec(spec)
     for path in store.remove_temporary_files():
         log(f"campaign: removed {path.name}, left by an interrupted write")
@@ -64,9 +87,14 @@ def _tasks_to_run(store: RunStore, spec: dict, mode: str, log) -> list[tuple[str
         log(f"campaign: {path.name} does not read back as one run; it is flown again")
     controllers, winds, runs = spec["controllers"], spec["winds"], spec["runs"]
     tasks = [
-        (c, w, r) for w in winds for r in range(runs) for c in controllers if (c, w, r) not in done
+        (s, c, w, r)
+        for s in spec["scenarios"]
+        for w in winds
+        for r in range(runs)
+        for c in controllers
+        if (s, c, w, r) not in done
     ]
-    total = len(controllers) * len(winds) * runs
+    total = len(spec["scenarios"]) * len(controllers) * len(winds) * runs
     rerun = f", {len(store.errored)} of them again after an error" if store.errored else ""
     log(
         f"campaign: {total} runs, {total - len(tasks)} already done, {len(tasks)} to run"
@@ -76,7 +104,7 @@ def _tasks_to_run(store: RunStore, spec: dict, mode: str, log) -> list[tuple[str
 
 
 def run_campaign(
-    scenario: ScenarioConfig,
+    scenario: ScenarioConfig | Sequence[ScenarioConfig],
     controllers: list[str],
     winds: list[str],
     runs: int,
@@ -87,6 +115,10 @@ def run_campaign(
     log: Callable[[str], None] = print,
 ) -> CampaignResult:
     """Run (or resume) a campaign into ``out`` and write its report.
+
+    ``scenario``: one scenario, or several with distinct names (``paper`` and ``realistic``,
+    :data:`~carrier_landing.config.loading.SCENARIOS`): every controller flies every wind
+    and run of each, and the report has one table per scenario.
 
     Everything a run needs is built once before anything is written
     (:func:`~carrier_landing.campaign.runner.check_setup`): a configuration error raises
@@ -101,14 +133,17 @@ def run_campaign(
         a :class:`CampaignResult`.
     """
     out = _check_arguments(runs, seed, workers, out, scheduler)
+    scenarios = scenario_set(scenario)
+    check_resumable(out)
     spec = {
+        "layout": LAYOUT,
         "controllers": controllers,
         "winds": winds,
         "runs": runs,
         "seed": seed,
-        "scenario": scenario.model_dump(mode="json"),
+        "scenarios": scenarios,
     }
-    check_setup(spec["scenario"], controllers, winds)
+    check_setup(scenarios, controllers, winds)
     store = RunStore(out)
     mode = "serial" if workers == 0 and scheduler is None else "dask"
     tasks = _tasks_to_run(store, spec, mode, log)
@@ -124,7 +159,7 @@ def run_campaign(
         progress.update(counts["done"], counts["failed"])
 
     try:
-        execute(spec["scenario"], tasks, seed, on_result, workers=workers, scheduler=scheduler)
+        execute(scenarios, tasks, seed, on_result, workers=workers, scheduler=scheduler)
     finally:
         progress.close()
     elapsed = time.perf_counter() - start

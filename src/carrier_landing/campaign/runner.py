@@ -1,9 +1,13 @@
 """Running a campaign: tasks, per-run seeds (common random numbers), executors.
 
-Run ``i`` of wind scale ``w`` gets the seed ``SeedSequence([S, index(w), i])`` (as a 32-bit
-integer, so that ``carrier-landing simulate --seed`` replays it) whatever the controller:
-every controller meets the same sea, gusts, air wake, sensor noise and dispersion, and
-only its own sampling differs.
+A task is ``(scenario, controller, wind, run)``. Run ``i`` of wind scale ``w`` gets the seed
+``SeedSequence([S, index(w), i])`` (as a 32-bit integer, so that ``carrier-landing simulate
+--seed`` replays it) whatever the controller and the scenario: in one scenario and wind,
+every controller meets the same sea, gusts, air wake, sensor noise and dispersion (common
+random numbers), and only its own sampling differs. The two named scenarios turn the same
+seed into disturbances of their own models (the realistic sea is another deck model), so
+runs pair across controllers within a scenario, not across scenarios. A campaign of one
+scenario keeps the seeds of the earlier one-scenario layout.
 
 Executors: ``workers = 0`` runs serially in this process; ``workers = K >= 1`` starts a
 ``dask.distributed.LocalCluster`` of K single-threaded worker processes on the loopback
@@ -59,10 +63,11 @@ def scenario_for_wind(scenario_data: dict, wind: str):
     return parse_scenario(data, source="campaign scenario")
 
 
-def check_setup(scenario_data: dict, controllers: list[str], winds: list[str]) -> None:
-    """Build every run the campaign will fly, once per wind and controller, with the
-    function the runs use (:func:`~carrier_landing.simulation.setup.build_run`), so a
-    configuration error is found before the first run.
+def check_setup(scenarios: dict[str, dict], controllers: list[str], winds: list[str]) -> None:
+    """Build every run the campaign will fly, once per scenario, wind and controller
+    (``scenarios``: name -> the scenario's data), with the function the runs use
+    (:func:`~carrier_landing.simulation.setup.build_run`), so a configuration error is
+    found before the first run.
 
     Only the package's own errors are expected here; anything else is a bug and is
     raised as it is.
@@ -72,14 +77,17 @@ def check_setup(scenario_data: dict, controllers: list[str], winds: list[str]) -
             scenario, trim, air-wake table, predictor or controller that cannot be built
             (:class:`~carrier_landing.errors.ControllerError` for a controller).
     """
-    for wind in winds:
-        scenario = scenario_for_wind(scenario_data, wind)
-        for controller in controllers:
-            build_run(scenario, 0, controller)
+    for scenario_data in scenarios.values():
+        for wind in winds:
+            scenario = scenario_for_wind(scenario_data, wind)
+            for controller in controllers:
+                build_run(scenario, 0, controller)
 
 
 def run_one(scenario_data: dict, controller: str, wind: str, run: int, base_seed: int) -> dict:
-    """Fly one campaign run; never raises (an unexpected error becomes the status ``error``)."""
+    """Fly one campaign run of one scenario (its data: ``scenario_data``, whose
+    ``scenario`` field names it); never raises (an unexpected error becomes the status
+    ``error``)."""
     seed = run_seed(base_seed, wind, run)
     start = time.perf_counter()
     try:
@@ -93,6 +101,7 @@ def run_one(scenario_data: dict, controller: str, wind: str, run: int, base_seed
             "traceback": traceback.format_exc(limit=-12),  # the innermost frames
         }
     row.update(controller=controller, wind=wind, run=int(run), seed=seed)
+    row["scenario"] = scenario_data.get("scenario", "paper")
     row["wall_time_s"] = time.perf_counter() - start
     return row
 
@@ -104,16 +113,20 @@ def importable_paths() -> list[str]:
     return [p for p in sys.path if p and os.path.isdir(p)]
 
 
+Task = tuple[str, str, str, int]  # scenario, controller, wind, run
+
+
 def run_chunk(
-    scenario_data: dict,
-    tasks: list[tuple[str, str, int]],
+    scenarios: dict[str, dict],
+    tasks: list[Task],
     base_seed: int,
     paths: list[str] | None = None,
 ) -> list:
+    """Fly ``tasks`` in turn (``scenarios``: name -> the scenario's data)."""
     for path in reversed(paths or []):
         if path not in sys.path and os.path.isdir(path):
             sys.path.insert(0, path)
-    return [run_one(scenario_data, c, w, r, base_seed) for c, w, r in tasks]
+    return [run_one(scenarios[s], c, w, r, base_seed) for s, c, w, r in tasks]
 
 
 def chunks(tasks: list, size: int) -> Iterable[list]:
@@ -134,20 +147,21 @@ def connect(scheduler: str):
 
 
 def execute(
-    scenario_data: dict,
-    tasks: list[tuple[str, str, int]],
+    scenarios: dict[str, dict],
+    tasks: list[Task],
     base_seed: int,
     on_result: Callable[[dict], None],
     workers: int = 0,
     scheduler: str | None = None,
     chunk_size: int | None = None,
 ) -> None:
-    """Run ``tasks`` and call ``on_result(row)`` for each finished run, as they finish."""
+    """Run ``tasks`` (``scenarios``: name -> the scenario's data) and call
+    ``on_result(row)`` for each finished run, as they finish."""
     if not tasks:
         return
     if scheduler is None and workers == 0:
-        for c, w, r in tasks:
-            on_result(run_one(scenario_data, c, w, r, base_seed))
+        for s, c, w, r in tasks:
+            on_result(run_one(scenarios[s], c, w, r, base_seed))
         return
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -167,7 +181,7 @@ def execute(
     try:
         n_workers = max(1, len(client.scheduler_info().get("workers", {})) or workers or 1)
         size = chunk_size or max(1, min(8, len(tasks) // (4 * n_workers) or 1))
-        data_future = client.scatter(scenario_data, broadcast=True)
+        data_future = client.scatter(scenarios, broadcast=True)
         paths = importable_paths()
         futures = [
             client.submit(run_chunk, data_future, chunk, base_seed, paths, pure=False)

@@ -1,14 +1,17 @@
-"""Statistics for campaign reports: Wilson intervals and paired bootstrap intervals.
+"""Statistics for campaign reports: Wilson intervals, and bootstrap (BCa) or Student ``t``
+intervals of a mean (of paired differences).
 
-Both come from SciPy: :func:`scipy.stats.binomtest` (``proportion_ci(method="wilson")``)
-and :func:`scipy.stats.bootstrap` (``method="BCa"``). The functions here only fix the
-conventions for the degenerate samples a campaign can produce, without warnings.
+They come from SciPy: :func:`scipy.stats.binomtest` (``proportion_ci(method="wilson")``),
+:func:`scipy.stats.bootstrap` (``method="BCa"``) and :data:`scipy.stats.t`. The functions
+here only fix the conventions for the degenerate samples a campaign can produce, without
+warnings.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.stats import binomtest, bootstrap
+from scipy.stats import t as student_t
 
 NAN = float("nan")
 
@@ -67,3 +70,24 @@ def bootstrap_mean_interval(
         rng=rng,
     )
     return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+def paired_t_interval(values: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
+    """Mean and Student ``t`` interval of the mean, ``mean +/- t_{n-1} s / sqrt(n)``
+    (``s``: the sample standard deviation; for paired differences this is the paired ``t``
+    interval, Student 1908). Non-finite values are dropped first. Returns
+    ``(mean, low, high)``; the degenerate samples give what
+    :func:`bootstrap_mean_interval` gives (no value: all ``nan``; one value ``x``:
+    ``(x, nan, nan)``; equal values ``x``: ``(x, x, x)``).
+    """
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return NAN, NAN, NAN
+    mean = float(values.mean())
+    if values.size < 2:
+        return mean, NAN, NAN
+    half = float(student_t.ppf(0.5 + level / 2, values.size - 1)) * float(
+        values.std(ddof=1) / np.sqrt(values.size)
+    )
+    return mean, mean - half, mean + half

@@ -40,23 +40,34 @@ def campaign_command(
         None, "--waveoff/--no-waveoff", help="wave-off monitor (default: the config's)"
     ),
     scenario: ScenarioChoice | None = scenario_option(),
+    scenarios: str | None = typer.Option(
+        None,
+        help="comma-separated named scenarios flown in one campaign, e.g. 'paper,realistic' "
+        "(one table each in the report); instead of --scenario",
+    ),
 ) -> None:
     """Monte Carlo landings on common random numbers, resumable, with a Table 4 report."""
     import os
 
     from carrier_landing.campaign.campaign import WIND_NAMES, parse_list, run_campaign
+    from carrier_landing.config.loading import SCENARIOS
     from carrier_landing.simulation.faults import preset_overrides
 
     extra = preset_overrides(fault_preset) if fault_preset else {}
     if waveoff is not None:
         extra["waveoff.enabled"] = waveoff
-    setting = _scenario(config, extra, scenario.value if scenario else None)
+    if scenario is not None and scenarios is not None:
+        _fail("give --scenario or --scenarios, not both")
+    named = [scenario.value if scenario else None]
+    if scenarios is not None:
+        named = parse_list(scenarios, tuple(SCENARIOS), "--scenarios")
+    settings = [_scenario(config, extra, name) for name in named]
     names = [controller_name(n) for n in parse_list(controllers, None, "--controllers")]
     wind_list = parse_list(winds, WIND_NAMES, "--winds")
     k = (os.cpu_count() or 1) if workers is None else workers
-    result = run_campaign(setting, names, wind_list, runs, seed, out, k, scheduler, log=typer.echo)
+    result = run_campaign(settings, names, wind_list, runs, seed, out, k, scheduler, log=typer.echo)
     if result.errors:
-        total = len(names) * len(wind_list) * runs
+        total = len(settings) * len(names) * len(wind_list) * runs
         typer.echo(
             f"error: {result.errors} of {total} runs raised an unexpected error (status "
             f"'error'; the error and traceback columns of {str(Path(out) / 'runs')!r} say "
@@ -71,10 +82,10 @@ def campaign_command(
 def report_command(directory: Path = typer.Argument(..., help="campaign directory")) -> None:
     """(Re)write table4.csv, table4.md and report.html of a campaign directory."""
     from carrier_landing.campaign.report import write_report
-    from carrier_landing.campaign.store import RunStore, load_spec
+    from carrier_landing.campaign.store import load_spec, open_store
 
     spec = load_spec(directory)
-    store = RunStore(directory)
+    store = open_store(directory)  # either layout; a clear error for an unknown one
     frame = store.read_all()
     for path in store.unreadable:
         typer.echo(f"warning: {path} is not a readable run file; left out (resume the campaign "

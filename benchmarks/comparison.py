@@ -1,0 +1,98 @@
+"""The comparison of issue 12: every controller x wind x both scenarios, on common random
+numbers, with paired differences against ``capf-improved``.
+
+One campaign directory holds it all (``carrier_landing.campaign``: resumable, run ``i`` of
+every controller in a scenario and wind meets the same sea, gusts and sensor noise), with
+its ``report.html``; this script then writes the Markdown tables for ``docs/comparison.md``
+(one per scenario: success with Wilson intervals, landing error and RMSE with the paired
+differences and their intervals, touchdown dispersion, ``n_z``, control total variation,
+step time; the definitions are in ``docs/comparison.md``'s method section).
+
+Run (the full comparison; hours on two cores with nmpc-ipopt and mppi in it)::
+
+    .venv/bin/python benchmarks/comparison.py --runs 100 --workers 2
+
+Interrupted, the same command resumes where it stopped. ``--controllers`` defaults to every
+built-in controller of the registry; ``--config`` applies a scenario file on top of both
+named scenarios (e.g. a short approach to try the script).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from carrier_landing.campaign.campaign import WIND_NAMES, parse_list, run_campaign
+from carrier_landing.campaign.compare import INTERVALS, REFERENCE
+from carrier_landing.campaign.report import markdown_report, table4
+from carrier_landing.campaign.store import read_campaign
+from carrier_landing.config import load_scenario
+from carrier_landing.config.loading import SCENARIOS
+from carrier_landing.control.registry import CONTROLLER_KINDS, resolve_factory
+from carrier_landing.errors import CarrierLandingError
+from carrier_landing.output import write_text
+
+DEFAULT_WINDS = "light,moderate,severe"
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--controllers", default=",".join(CONTROLLER_KINDS),
+                        help="comma-separated controllers (default: every built-in)")
+    parser.add_argument("--winds", default=DEFAULT_WINDS, help="comma-separated wind scales")
+    parser.add_argument("--scenarios", default=",".join(SCENARIOS),
+                        help="comma-separated named scenarios")
+    parser.add_argument("--runs", type=int, default=100, help="runs per cell")
+    parser.add_argument("--seed", type=int, default=2024, help="campaign seed")
+    parser.add_argument("--out", default="results/comparison", help="campaign directory")
+    parser.add_argument("--workers", type=int, default=2, help="Dask workers (0: serial)")
+    parser.add_argument("--config", default=None, help="scenario TOML on top of each scenario")
+    parser.add_argument("--interval", default="bca", choices=INTERVALS,
+                        help="interval of the paired differences: BCa bootstrap or Student t")
+    parser.add_argument("--markdown", default=None,
+                        help="where to write the tables (default: OUT/comparison_tables.md)")
+    return parser.parse_args(argv)  # fmt: skip
+
+
+def comparison_markdown(directory: str | Path, seed: int, interval: str, command: str) -> str:
+    """The Markdown tables of a comparison campaign, one per scenario, with how they were
+    made (the command and the statistic of the intervals)."""
+    table = table4(read_campaign(directory), seed=seed, interval=interval)
+    method = "BCa bootstrap" if interval == "bca" else "Student t"
+    head = (
+        f"Made by `{command}`. Paired differences: controller minus {REFERENCE}, over the "
+        f"runs both landed, 95 % {method} interval; success: Wilson 95 % interval.\n\n"
+    )
+    return head + markdown_report(table)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        controllers = parse_list(args.controllers, None, "--controllers")
+        for name in controllers:
+            resolve_factory(name)  # an unknown name is one line, before anything runs
+        winds = parse_list(args.winds, WIND_NAMES, "--winds")
+        names = parse_list(args.scenarios, tuple(SCENARIOS), "--scenarios")
+        scenarios = [load_scenario(args.config, name) for name in names]
+        start = time.perf_counter()
+        result = run_campaign(
+            scenarios, controllers, winds, args.runs, args.seed, args.out, args.workers
+        )
+    except CarrierLandingError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    command = "python benchmarks/comparison.py " + " ".join(argv if argv is not None
+                                                           else sys.argv[1:])  # fmt: skip
+    text = comparison_markdown(result.directory, args.seed, args.interval, command.strip())
+    path = Path(args.markdown) if args.markdown else result.directory / "comparison_tables.md"
+    write_text(text, path)
+    print(text)
+    print(f"wrote {path} ({time.perf_counter() - start:.0f} s; report: {result.report[-1]})")
+    return 1 if result.errors else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,181 @@
+"""Comparing controllers on common random numbers: one row of statistics per scenario,
+controller and wind, with paired differences against a reference controller.
+
+Which runs each statistic is over:
+
+* ``runs``: rows of the cell; ``errors``: of them, runs with status ``error`` (an
+  unexpected exception, not a controller's failure: left out of every statistic);
+  ``wave_offs``, ``crashes`` and ``other_failures`` (diverged, solver failed, timed out)
+  count the flown runs that did not land.
+* ``success_rate``: ``landed / (runs - errors)`` with the Wilson 95 % interval
+  (:func:`~carrier_landing.campaign.stats.wilson_interval`).
+* Landing error, RMSE and touchdown dispersion (first contact minus ``x_d``): over the
+  landings (mean and sample standard deviation, ``ddof = 1``; ``nan`` below two landings).
+* Loads (``n_z`` std: the mean over runs of each run's standard deviation; the lowest
+  ``n_z_min_g`` and highest ``n_z_max_g`` of any run), control total variation (mean per
+  run) and step time (mean of each run's mean and 95th percentile, the largest maximum):
+  over the flown runs (every run but the errored ones, wave-offs included: the aircraft
+  felt those loads too).
+* Paired differences, controller minus reference, of landing error and RMSE: over the
+  run indices where **both** landed. Run ``i`` of every controller in a scenario and wind
+  has the same seed (:func:`~carrier_landing.campaign.runner.run_seed`), hence the same
+  sea, gusts and sensor noise, so the difference of run ``i`` removes what the two runs
+  share. ``pairs`` counts them. The mean with a 95 % interval: BCa bootstrap by default
+  (:func:`~carrier_landing.campaign.stats.bootstrap_mean_interval`, seeded per cell and
+  metric, so adding a controller does not move the others' intervals), or Student's
+  ``t`` (:func:`~carrier_landing.campaign.stats.paired_t_interval`). Empty (``nan``) on
+  the reference's own rows and where the reference was not flown.
+"""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+import pandas as pd
+
+from carrier_landing.campaign.stats import (
+    bootstrap_mean_interval,
+    paired_t_interval,
+    wilson_interval,
+)
+from carrier_landing.simulation.schema import Status
+
+REFERENCE = "capf-improved"
+INTERVALS = ("bca", "t")
+PAIRED_METRICS = {"landing_error": "landing_error_m", "rmse": "rmse_m"}
+CELL_KEYS = ["scenario", "controller", "wind"]
+COUNT_COLUMNS = ["runs", "errors", "landed", "wave_offs", "crashes", "other_failures"]
+
+
+def _numbers(frame: pd.DataFrame, column: str) -> pd.Series:
+    if column not in frame.columns:
+        return pd.Series(np.nan, index=frame.index, dtype=float)
+    return pd.to_numeric(frame[column], errors="coerce").astype(float)
+
+
+def _mean_std(values: pd.Series) -> tuple[float, float]:
+    values = values.dropna()
+    mean = float(values.mean()) if len(values) else np.nan
+    return mean, float(values.std(ddof=1)) if len(values) > 1 else np.nan
+
+
+def paired_differences(cell: pd.DataFrame, reference: pd.DataFrame, column: str) -> pd.Series:
+    """``column`` of ``cell`` minus that of ``reference`` run by run, over the run indices
+    where both landed (indexed by run, in run order; non-finite differences dropped)."""
+    mine = cell[cell["status"] == Status.LANDED].set_index("run")
+    ref = reference[reference["status"] == Status.LANDED].set_index("run")
+    both = mine.index.intersection(ref.index).sort_values()
+    d = _numbers(mine.loc[both], column) - _numbers(ref.loc[both], column)
+    return d[np.isfinite(d)]
+
+
+def _counts(g: pd.DataFrame) -> dict[str, float]:
+    status = g["status"]
+    n, errors = len(g), int((status == Status.ERROR).sum())
+    landed = int((status == Status.LANDED).sum())
+    wave_offs = int((status == Status.WAVE_OFF).sum())
+    crashes = int((status == Status.CRASHED).sum())
+    low, high = wilson_interval(landed, n - errors)
+    return {
+        "runs": n,
+        "errors": errors,
+        "landed": landed,
+        "wave_offs": wave_offs,
+        "crashes": crashes,
+        "other_failures": n - errors - landed - wave_offs - crashes,
+        "success_rate": landed / (n - errors) if n > errors else np.nan,
+        "success_ci_low": low,
+        "success_ci_high": high,
+    }
+
+
+def _descriptive(g: pd.DataFrame) -> dict[str, float]:
+    """The statistics of one cell that need no reference."""
+    landed = g[g["status"] == Status.LANDED]
+    flown = g[g["status"] != Status.ERROR]
+    out = _counts(g)
+    for name, column in (
+        ("landing_error", "landing_error_m"),
+        ("rmse", "rmse_m"),
+        ("touchdown_dispersion", "touchdown_dispersion_m"),
+    ):
+        out[f"{name}_mean_m"], out[f"{name}_std_m"] = _mean_std(_numbers(landed, column))
+    out["n_z_std_mean_g"] = _numbers(flown, "n_z_std_g").mean()
+    out["n_z_min_g"] = _numbers(flown, "n_z_min_g").min()
+    out["n_z_max_g"] = _numbers(flown, "n_z_max_g").max()
+    out["control_tv_delta_e_mean_rad"] = _numbers(
+        flown, "control_total_variation_delta_e_rad"
+    ).mean()
+    out["control_tv_delta_t_mean"] = _numbers(flown, "control_total_variation_delta_t").mean()
+    out["step_time_mean_ms"] = _numbers(flown, "step_time_mean_ms").mean()
+    out["step_time_p95_ms"] = _numbers(flown, "step_time_p95_ms").mean()
+    out["step_time_max_ms"] = _numbers(flown, "step_time_max_ms").max()
+    return out
+
+
+def _cell_rng(seed: int, key: tuple[str, str, str], metric: str) -> np.random.Generator:
+    words = [zlib.crc32(part.encode()) for part in (*key, metric)]
+    return np.random.default_rng([int(seed), *words])
+
+
+def _interval(d: pd.Series, method: str, rng: np.random.Generator, level: float):
+    if method == "t":
+        return paired_t_interval(d.to_numpy(), level)
+    return bootstrap_mean_interval(d.to_numpy(), rng, level=level)
+
+
+def _paired(g, ref, key, seed: int, method: str, level: float) -> dict[str, float]:
+    out: dict[str, float] = {"pairs": np.nan}
+    for name in PAIRED_METRICS:
+        for suffix in ("diff_m", "diff_ci_low_m", "diff_ci_high_m"):
+            out[f"{name}_{suffix}"] = np.nan
+    if ref is None:  # the reference's own row, or a cell the reference did not fly
+        return out
+    landed = g[g["status"] == Status.LANDED]["run"]
+    ref_landed = ref[ref["status"] == Status.LANDED]["run"]
+    out["pairs"] = int(np.isin(landed.to_numpy(), ref_landed.to_numpy()).sum())
+    for name, column in PAIRED_METRICS.items():
+        d = paired_differences(g, ref, column)
+        mean, low, high = _interval(d, method, _cell_rng(seed, key, name), level)
+        out[f"{name}_diff_m"] = mean
+        out[f"{name}_diff_ci_low_m"] = low
+        out[f"{name}_diff_ci_high_m"] = high
+    return out
+
+
+def compare(
+    runs: pd.DataFrame,
+    reference: str = REFERENCE,
+    seed: int = 0,
+    interval: str = "bca",
+    level: float = 0.95,
+) -> pd.DataFrame:
+    """One row per scenario, controller and wind (module docstring: which runs each
+    statistic is over), in the order the cells first appear in ``runs``.
+
+    Args:
+        runs: campaign rows (:func:`~carrier_landing.campaign.store.read_campaign`); a
+            frame without a ``scenario`` column is taken as one ``paper`` campaign.
+        reference: the controller the paired differences are taken against.
+        seed: seeds the bootstrap resamples.
+        interval: ``"bca"`` (bootstrap) or ``"t"`` (Student) for the paired differences.
+        level: the confidence level of every interval.
+    """
+    if interval not in INTERVALS:
+        raise ValueError(f"interval must be one of {', '.join(INTERVALS)}; got {interval!r}")
+    if "scenario" not in runs.columns:
+        runs = runs.assign(scenario="paper")
+    runs = runs.assign(scenario=runs["scenario"].fillna("paper"))
+    cells = dict(tuple(runs.groupby(CELL_KEYS, sort=False)))
+    rows = []
+    for key, g in cells.items():
+        ref = cells.get((key[0], reference, key[2]))
+        row = dict(zip(CELL_KEYS, key, strict=True))
+        row["reference"] = reference
+        row.update(_descriptive(g))
+        if key[1] == reference:
+            ref = None
+        row.update(_paired(g, ref, key, seed, interval, level))
+        rows.append(row)
+    return pd.DataFrame(rows)

@@ -1,0 +1,171 @@
+"""The comparison table as a person reads it: headers with units, one precision per
+column, success as a percentage with its Wilson interval as a range, intervals as ranges,
+one table per scenario (Markdown here; HTML in :mod:`carrier_landing.campaign.report`).
+
+Lengths of the landing (landing error, RMSE and their paired differences) are shown in mm
+at 0.1 mm, which keeps every digit of the paper's Table 4 (given in m to 0.1 mm); the
+touchdown point in m at 0.01 m. Interval ends of a success rate are rounded outwards to
+whole percent, so the range shown always contains the interval.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import NamedTuple
+
+import pandas as pd
+
+from carrier_landing.plots.campaign import controller_label, is_non_causal
+
+MINUS = "\u2212"  # a typographic minus sign
+DASH = "\u2013"  # an en dash: ranges
+
+
+def _ok(*values) -> bool:
+    return all(v is not None and not (isinstance(v, float) and math.isnan(v)) for v in values)
+
+
+def number(value, decimals: int, signed: bool = False) -> str:
+    """``value`` at ``decimals`` places, a real minus sign, ``""`` when missing."""
+    if not _ok(value):
+        return ""
+    text = f"{value:+.{decimals}f}" if signed else f"{value:.{decimals}f}"
+    if text.lstrip("+-").strip("0.") == "":  # a value that rounds to zero has no sign
+        text = text.lstrip("+-")
+    return text.replace("-", MINUS)
+
+
+def success(rate, low, high) -> str:
+    """``"98 % (93-100)"``: the rate and its interval, ends rounded outwards."""
+    if not _ok(rate, low, high):
+        return ""
+    lo, hi = math.floor(low * 100 + 1e-9), math.ceil(high * 100 - 1e-9)
+    return f"{rate * 100:.0f} % ({lo}{DASH}{hi})"
+
+
+def mean_sd(mean, sd, decimals: int, scale: float = 1.0) -> str:
+    """``"12.1 ± 9.4"`` (the sd left out below two values)."""
+    if not _ok(mean):
+        return ""
+    text = number(mean * scale, decimals)
+    return f"{text} \u00b1 {number(sd * scale, decimals)}" if _ok(sd) else text
+
+
+def difference(mean, low, high, decimals: int, scale: float = 1.0) -> str:
+    """``"+0.3 (−0.7 to +1.3)"``: a signed mean and its interval."""
+    if not _ok(mean):
+        return ""
+    text = number(mean * scale, decimals, signed=True)
+    if not _ok(low, high):
+        return text
+    ends = (number(v * scale, decimals, signed=True) for v in (low, high))
+    return f"{text} ({' to '.join(ends)})"
+
+
+def span(low, high, decimals: int) -> str:
+    """``"0.62 / 1.41"``: the lowest and the highest."""
+    return f"{number(low, decimals)} / {number(high, decimals)}" if _ok(low, high) else ""
+
+
+def outcomes(row) -> str:
+    """``"2 / 0 / 0"``: wave-offs / crashes / other failures (and the errors, if any)."""
+    text = f"{row['wave_offs']} / {row['crashes']} / {row['other_failures']}"
+    return text + (f"; {row['errors']} errors" if row["errors"] else "")
+
+
+MM = 1000.0
+
+
+class Column(NamedTuple):
+    """A displayed column: its HTML header (``group`` spans the neighbours that share it;
+    ``""``: ``sub`` alone), its Markdown header, the cell of a row, and whether it is a
+    number (right-aligned)."""
+
+    group: str
+    sub: str
+    markdown: str
+    cell: Callable[[pd.Series], str]
+    numeric: bool = True
+
+
+def _step_times(r) -> str:
+    if not _ok(r["step_time_mean_ms"]):
+        return ""
+    return f"{number(r['step_time_mean_ms'], 3)} / {number(r['step_time_p95_ms'], 3)}"
+
+
+def columns(reference: str, with_paper: bool) -> list[Column]:
+    """The displayed columns (the paper's values only where ``with_paper``)."""
+    le, rmse, vs = "Landing error, mm", "RMSE, mm", f"Δ vs {reference}, mm (95\u00a0%\u00a0CI)"
+    ours = "ours, mean ± sd" if with_paper else "mean ± sd"
+    cols = [
+        Column("", "Controller", "Controller", lambda r: controller_label(r["controller"]),
+               False),
+        Column("", "Wind", "Wind", lambda r: r["wind"], False),
+        Column("", "Runs", "Runs", lambda r: str(r["runs"])),
+        Column("", "Success (95\u00a0%\u00a0CI)", "Success (95 % CI)",
+               lambda r: success(r["success_rate"], r["success_ci_low"], r["success_ci_high"])),
+        Column("", "Wave-off / crash / other", "Wave-off / crash / other", outcomes),
+        Column(le, ours, f"{le} ({ours})",
+               lambda r: mean_sd(r["landing_error_mean_m"], r["landing_error_std_m"], 1, MM)),
+        Column(le, "paper", "Paper landing error, mm",
+               lambda r: number(r["paper_landing_error_m"] * MM, 1)),
+        Column(rmse, "ours, mean" if with_paper else "mean", f"{rmse} (mean)",
+               lambda r: number(r["rmse_mean_m"] * MM, 1)),
+        Column(rmse, "paper", "Paper RMSE, mm", lambda r: number(r["paper_rmse_m"] * MM, 1)),
+        Column(vs, "landing error", f"Δ landing error vs {reference}, mm (95 % CI)",
+               lambda r: _paired(r, "landing_error")),
+        Column(vs, "RMSE", f"Δ RMSE vs {reference}, mm (95 % CI)",
+               lambda r: _paired(r, "rmse")),
+        Column("", "Touchdown x − x_d, m (mean ± sd)", "Touchdown x − x_d, m (mean ± sd)",
+               lambda r: mean_sd(r["touchdown_dispersion_mean_m"],
+                                 r["touchdown_dispersion_std_m"], 2)),
+        Column("n_z, g", "std", "n_z std, g", lambda r: number(r["n_z_std_mean_g"], 3)),
+        Column("n_z, g", "min / max", "n_z min / max, g",
+               lambda r: span(r["n_z_min_g"], r["n_z_max_g"], 2)),
+        Column("Control TV", "elevator, rad", "Elevator TV, rad",
+               lambda r: number(r["control_tv_delta_e_mean_rad"], 2)),
+        Column("Control TV", "throttle", "Throttle TV",
+               lambda r: number(r["control_tv_delta_t_mean"], 1)),
+        Column("", "Step time, ms (mean / p95)", "Step time, ms (mean / p95)", _step_times),
+    ]  # fmt: skip
+    return [c for c in cols if with_paper or c.sub != "paper"]
+
+
+def _paired(row, name: str) -> str:
+    if row["controller"] == row["reference"]:
+        return "reference"
+    return difference(*row[[f"{name}_diff_m", f"{name}_diff_ci_low_m",
+                            f"{name}_diff_ci_high_m"]], 1, MM)  # fmt: skip
+
+
+def display_rows(table: pd.DataFrame, with_paper: bool) -> tuple[list[Column], list[list[str]]]:
+    """The displayed columns and the cells of each row of one scenario's table."""
+    reference = table["reference"].iloc[0] if len(table) else ""
+    cols = columns(reference, with_paper)
+    return cols, [[c.cell(row) for c in cols] for _, row in table.iterrows()]
+
+
+def markdown_table(table: pd.DataFrame, with_paper: bool) -> str:
+    """One scenario's rows as a Markdown table (numbers right-aligned)."""
+    cols, rows = display_rows(table, with_paper)
+    lines = ["| " + " | ".join(c.markdown for c in cols) + " |"]
+    lines.append("|" + "|".join("---:" if c.numeric else "---" for c in cols) + "|")
+    for _, row in zip(table.iterrows(), rows, strict=True):
+        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+SCENARIO_TITLES = {
+    "paper": "Paper scenario (the paper's literal setting)",
+    "realistic": "Realistic scenario (docs/landing.md)",
+}
+
+
+def scenario_title(name: str) -> str:
+    return SCENARIO_TITLES.get(name, f"Scenario {name}")
+
+
+def has_bound(table: pd.DataFrame) -> bool:
+    return any(is_non_causal(c) for c in table["controller"])
