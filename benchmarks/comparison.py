@@ -39,20 +39,31 @@ DEFAULT_WINDS = "light,moderate,severe"
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--controllers", default=",".join(CONTROLLER_KINDS),
-                        help="comma-separated controllers (default: every built-in)")
+    parser.add_argument(
+        "--controllers",
+        default=",".join(CONTROLLER_KINDS),
+        help="comma-separated controllers (default: every built-in)",
+    )
     parser.add_argument("--winds", default=DEFAULT_WINDS, help="comma-separated wind scales")
-    parser.add_argument("--scenarios", default=",".join(SCENARIOS),
-                        help="comma-separated named scenarios")
+    parser.add_argument(
+        "--scenarios", default=",".join(SCENARIOS), help="comma-separated named scenarios"
+    )
     parser.add_argument("--runs", type=int, default=100, help="runs per cell")
     parser.add_argument("--seed", type=int, default=2024, help="campaign seed")
     parser.add_argument("--out", default="results/comparison", help="campaign directory")
     parser.add_argument("--workers", type=int, default=2, help="Dask workers (0: serial)")
     parser.add_argument("--config", default=None, help="scenario TOML on top of each scenario")
-    parser.add_argument("--interval", default="bca", choices=INTERVALS,
-                        help="interval of the paired differences: BCa bootstrap or Student t")
-    parser.add_argument("--markdown", default=None,
-                        help="where to write the tables (default: OUT/comparison_tables.md)")
+    parser.add_argument(
+        "--interval",
+        default="bca",
+        choices=INTERVALS,
+        help="interval of the paired differences: BCa bootstrap or Student t",
+    )
+    parser.add_argument(
+        "--markdown",
+        default=None,
+        help="where to write the tables (default: OUT/comparison_tables.md)",
+    )
     return parser.parse_args(argv)  # fmt: skip
 
 

@@ -104,6 +104,10 @@ def test_one_table_per_scenario_with_the_paper_only_beside_the_paper_scenario(pa
     paper, realistic = _md_tables(md)
     assert "Paper landing error, mm" in paper[0] and "Paper RMSE, mm" in paper[0]
     assert not any("Paper" in h for h in realistic[0])
+    # In the CSV too: the paper flew its own setting only.
+    assert table.loc[table["scenario"] == "realistic", "paper_landing_error_m"].isna().all()
+    paper_rows = table[(table["scenario"] == "paper") & (table["controller"] == "capf-improved")]
+    assert list(paper_rows["paper_rmse_m"]) == [0.0294, 0.0758]  # light, severe
     assert len(paper) - 1 == len(table[table["scenario"] == "paper"]) == 8
     # capf-improved's paper values in light wind: Table 4's 0.014 m and 0.0294 m.
     row = next(r for r in paper[1:] if r[:2] == ["capf-improved", "light"])
@@ -200,10 +204,16 @@ def test_every_figure_draws_each_controller_in_its_one_colour():
                 face = artist.get_facecolor()
                 face = face[0] if np.ndim(face) == 2 else face
                 seen[c].add(tuple(np.round(to_rgb(face), 6)))
+    # Each controller in one colour across the figures: a built-in in its palette entry,
+    # no two controllers alike.
     for c in CONTROLLERS:
         if c != "oracle":
             assert seen[c] == {tuple(np.round(to_rgb(controller_colour(c)), 6))}, c
+    assert seen["lqr"] == {tuple(np.round(to_rgb(PALETTE["lqr"]), 6))}
+    assert seen["capf-improved"] == {tuple(np.round(to_rgb(PALETTE["capf-improved"]), 6))}
+    assert len({next(iter(seen[c])) for c in CONTROLLERS if c != "oracle"}) == 3
     assert len(set(PALETTE.values())) == len(PALETTE)  # no two built-ins share a colour
+    assert [controller_colour(c) for c in PALETTE] == list(PALETTE.values())
     legend = figures[0][0].figure.legends[0]
     assert [t.get_text() for t in legend.get_texts()] == [controller_label(c) for c in ORDER]
 

@@ -1,0 +1,78 @@
+"""benchmarks/comparison.py at its smallest (two cheap controllers, one wind, two runs,
+both scenarios, a short approach): one resumable campaign directory, Markdown tables one
+per scenario with the paired differences, bad input refused before anything is written."""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+from pathlib import Path
+
+import pandas as pd
+
+from carrier_landing.campaign.runner import run_seed
+from carrier_landing.control.registry import CONTROLLER_KINDS
+
+SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "comparison.py"
+
+
+def _module():
+    spec = importlib.util.spec_from_file_location("comparison_benchmark", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_default_is_every_built_in_controller_in_both_scenarios():
+    args = _module().parse_args([])
+    assert args.controllers.split(",") == list(CONTROLLER_KINDS)
+    assert args.scenarios == "paper,realistic" and args.winds == "light,moderate,severe"
+
+
+def test_a_two_run_comparison_writes_one_table_per_scenario_and_resumes(tmp_path, capsys):
+    config = tmp_path / "short.toml"
+    config.write_text("initial_x_m = -250.0\n")
+    out, md = tmp_path / "comparison", tmp_path / "tables.md"
+    argv = ["--controllers", "capf-improved,hold-trim", "--winds", "light", "--runs", "2",
+            "--seed", "3", "--workers", "0", "--out", str(out), "--config", str(config),
+            "--markdown", str(md)]  # fmt: skip
+    bench = _module()
+    assert bench.main(argv) == 0
+    first = capsys.readouterr().out
+    assert "8 runs, 0 already done, 8 to run" in first
+    text = md.read_text()
+    sections = re.findall(r"^## (.*)$", text, flags=re.M)
+    assert sections == [
+        "Paper scenario (the paper's literal setting)",
+        "Realistic scenario (docs/landing.md)",
+    ]
+    headers = [line for line in text.splitlines() if line.startswith("| Controller")]
+    assert len(headers) == 2
+    assert all("Δ landing error vs capf-improved, mm (95 % CI)" in h for h in headers)
+    rows = [line for line in text.splitlines() if line.startswith("| capf-improved | light")]
+    assert len(rows) == 2 and all("| reference |" in r for r in rows)
+    assert "95 % BCa bootstrap interval" in text and "--runs 2" in text
+    # The campaign behind it: both scenarios, common random numbers across controllers.
+    runs = pd.concat(pd.read_parquet(p) for p in sorted((out / "runs").iterdir()))
+    assert len(runs) == 8
+    for _, g in runs.groupby(["scenario", "controller"]):
+        assert sorted(g["seed"]) == sorted(run_seed(3, "light", r) for r in range(2))
+    assert (out / "report.html").is_file()
+    # The same command again: nothing left to fly, the same tables.
+    assert bench.main(argv) == 0
+    assert "8 runs, 8 already done, 0 to run" in capsys.readouterr().out
+    assert md.read_text() == text
+
+
+def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys):
+    bench = _module()
+    for bad, fragment in (
+        (["--scenarios", "paper,storm"], "--scenarios: 'storm' not allowed"),
+        (["--controllers", "capf-improved,no-such"], "no-such"),
+        (["--winds", "gale"], "--winds: 'gale' not allowed"),
+    ):
+        out = tmp_path / "c"
+        assert bench.main([*bad, "--runs", "1", "--out", str(out), "--workers", "0"]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and fragment in err and err.count("\n") == 1
+        assert not out.exists()
