@@ -171,8 +171,10 @@ def _expected_iteration(nominal, z, obs, temperature, problem, cfg, history):
         totals.append(cost + temperature * (barrier + cfg.control_cost_weight * control_term))
     w = special.softmax(-np.array(totals) / temperature)
     updated = nominal + np.einsum("k,kti->ti", w, eps)
-    if cfg.smoothing == "savitzky-golay":
+    if cfg.smoothing != "none":
         c = np.array([-3.0, 12.0, 17.0, 12.0, -3.0]) / 35.0
+        if cfg.smoothing == "moving-average":
+            c = np.full(5, 0.2)
         padded = np.vstack([history, updated, updated[-1], updated[-1]])
         updated = np.array([c @ padded[t : t + 5] for t in range(len(updated))])
     return _clip_sequence(updated, last), 1.0 / np.sum(w**2)
@@ -190,16 +192,20 @@ def _controller(cfg, problem=PROBLEM, seed=5):
 
 
 @pytest.mark.parametrize(
-    ("std", "smoothing", "gamma"),
-    [(0.03, "none", 0.0), (0.4, "none", 0.5), (0.03, "savitzky-golay", 1.0)],
-)
-def test_control_is_the_weighted_mean_of_its_rollouts_over_two_steps(std, smoothing, gamma):
-    """Two iterations: the first from the trim sequence, the second from the first's
-    update shifted one step (its last move repeated), with the temperature adapted by the
-    documented rule. ``std = 0.4`` rad makes the increment limit bind (projection)."""
+    ("std", "smoothing", "gamma", "temperature", "target"),
+    [(0.03, "none", 0.0, 3.0, 0.3), (0.4, "none", 0.5, 3.0, 0.3),
+     (0.4, "savitzky-golay", 0.5, 1e4, None), (0.03, "savitzky-golay", 1.0, 3.0, 0.3),
+     (0.05, "moving-average", 0.0, 30.0, 0.5)],
+)  # fmt: skip
+def test_control_is_the_weighted_mean_of_its_rollouts(std, smoothing, gamma, temperature, target):
+    """Three iterations: the first from the trim sequence, each next from the update before
+    shifted one step (its last move repeated), the temperature fixed or adapted by the
+    documented rule. ``std = 0.4`` rad makes the increment limit bind (projection); with
+    ``lambda = 1e4`` many clipped samples share the weight."""
     cfg = MppiConfig(
         num_samples=12, horizon=5, sampling_std_delta_e_rad=std, sampling_std_delta_t=std / 2,
-        smoothing=smoothing, control_cost_weight=gamma, temperature=3.0, target_ess_fraction=0.3,
+        smoothing=smoothing, control_cost_weight=gamma, temperature=temperature,
+        target_ess_fraction=target,
     )  # fmt: skip
     problem = PROBLEM._replace(q_load=2.0, n_z_max_g=1.02)  # the load penalty counts too
     ctrl = _controller(cfg, problem)
@@ -207,9 +213,9 @@ def test_control_is_the_weighted_mean_of_its_rollouts_over_two_steps(std, smooth
     u0 = TRIM.control()
     ctrl.reset(u0)
     deck = 0.4 * np.sin(0.3 * np.arange(6))
-    nominal, history, temperature = np.tile(u0, (5, 1)), np.array([u0, u0]), 3.0
+    nominal, history = np.tile(u0, (5, 1)), np.array([u0, u0])
     obs = observe(start_state(1.5), deck, u0, WIND)
-    for _ in range(2):
+    for _ in range(3):
         z = draws.standard_normal((12, 5, 2))
         updated, ess = _expected_iteration(nominal, z, obs, temperature, problem, cfg, history)
         control, info = ctrl.step(obs)
@@ -218,7 +224,8 @@ def test_control_is_the_weighted_mean_of_its_rollouts_over_two_steps(std, smooth
         assert info["temperature"] == pytest.approx(temperature, rel=1e-12)
         nominal = np.vstack([updated[1:], updated[-1:]])
         np.testing.assert_allclose(ctrl.nominal, nominal, rtol=0, atol=1e-10)
-        temperature *= math.sqrt(0.3 / max(ess / 12, 1e-3))
+        if target is not None:
+            temperature *= math.sqrt(target / max(ess / 12, 1e-3))
         history = np.array([obs.last_control, control])
         obs = observe(
             obs.state + np.array([20.0, -0.5, 0.1, 0.0, 0.001, 0.01]), deck[::-1], control, WIND
