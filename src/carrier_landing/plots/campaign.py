@@ -34,7 +34,7 @@ PALETTE: dict[str, str] = {
     "hold-trim": "#7F7F7F",
     "oracle": "#000000",
 }
-FALLBACK_COLOURS = ("#17BECF", "#BCBD22", "#9467BD", "#E377C2", "#FF7F0E", "#1F3A93")
+FALLBACK_COLOURS = ("#17BECF", "#BCBD22", "#9467BD", "#E377C2", "#2F4F4F", "#1F3A93")
 BOUND_COLOUR = "#000000"
 BOUND_HATCH = "///"
 # Until the controller registry says which controllers are non-causal, these names are.
