@@ -500,7 +500,10 @@ def test_store_file_names_keep_any_controller_name(tmp_path):
     store = RunStore(tmp_path / "c")
     names = ["my_mod:Ctl_", "pkg__x:Ctl", "a.b:C__D", "capf-improved"]
     for i, name in enumerate(names):
-        store.write({"controller": name, "wind": "light", "run": i, "status": "landed"})
-    assert store.done() == {(n, "light", i) for i, n in enumerate(names)}
+        store.write(
+            {"scenario": "paper", "controller": name, "wind": "light", "run": i,
+             "status": "landed"}
+        )  # fmt: skip
+    assert store.done() == {("paper", n, "light", i) for i, n in enumerate(names)}
     assert not store.discarded
     assert sorted(store.read_all()["controller"]) == sorted(names)
