@@ -1,6 +1,6 @@
 """MPPI, the sampling MPC baseline, on the same problem as the CAPF (``docs/mppi.md``).
 
-Model predictive path integral control (Williams, Drews, Goldain, Rehg & Theodorou,
+Model predictive path integral control (Williams, Drews, Goldfain, Rehg & Theodorou,
 "Aggressive driving with model predictive path integral control", ICRA 2016; Williams et al.,
 "Information theoretic MPC for model-based reinforcement learning", ICRA 2017;
 "Information-theoretic model predictive control: theory and applications to autonomous
