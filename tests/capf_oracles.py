@@ -156,6 +156,7 @@ def make_controller(
     target_ess_fraction=None,
     problem=PROBLEM,
     parallel=None,
+    held_importance_sampling=True,
 ):
     """A CAPF controller on the shared problem (or ``problem``), reset to the trim control
     (step it with :func:`observe`)."""
@@ -175,7 +176,9 @@ def make_controller(
         state_jitter=jitter,
     )
     c = CapfController(
-        build_capf_settings(cfg, improved, problem),
+        build_capf_settings(cfg, improved, problem)._replace(
+            held_importance_sampling=held_importance_sampling
+        ),
         problem,
         PRESET.params,
         np.random.default_rng(seed),

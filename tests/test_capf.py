@@ -131,8 +131,9 @@ def test_best_output_is_the_lowest_cost_first_move():
 
 def test_ffbsm_equals_genealogy_without_jitter_for_one_held_move():
     x0 = start_state()
-    a = make_controller(200, 0.02, 0.5, "genealogy", 0.5, seed=7)
-    b = make_controller(200, 0.02, 0.5, "ffbsm", 0.5, seed=7)
+    # Resampling kept (held_importance_sampling off): the case where the two could differ.
+    a = make_controller(200, 0.02, 0.5, "genealogy", 0.5, seed=7, held_importance_sampling=False)
+    b = make_controller(200, 0.02, 0.5, "ffbsm", 0.5, seed=7, held_importance_sampling=False)
     ua, ia = a.step(observe(x0, np.zeros(9)))
     ub, _ = b.step(observe(x0, np.zeros(9)))
     assert ia["num_resamples"] > 0  # the case where the two could differ

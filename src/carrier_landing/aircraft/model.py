@@ -41,21 +41,21 @@ from carrier_landing.aircraft.state import DELTA_E, DELTA_T, THETA, Q, U, W
 _AIRSPEED_FLOOR_SQ = 1e-12
 
 
-@register_jitable
+@register_jitable(inline="always")
 def body_to_inertial(u, w, cos_theta, sin_theta):
     """Inertial velocity ``(x_dot, h_dot)`` from the body velocities (Eq. 1, first two rows):
     ``x_dot = u cos(theta) + w sin(theta)``, ``h_dot = u sin(theta) - w cos(theta)``."""
     return u * cos_theta + w * sin_theta, u * sin_theta - w * cos_theta
 
 
-@register_jitable
+@register_jitable(inline="always")
 def inertial_velocity(state):
     """``(x_dot, h_dot)`` of a state (the kinematics of Eq. 1, written once)."""
     theta = state[THETA]
     return body_to_inertial(state[U], state[W], np.cos(theta), np.sin(theta))
 
 
-@register_jitable
+@register_jitable(inline="always")
 def air_data(state, wind_x, wind_h):
     """Airspeed, angle of attack and body-axis air-relative velocities.
 
@@ -80,7 +80,7 @@ def air_data(state, wind_x, wind_h):
     return airspeed, alpha, u_rel, w_rel
 
 
-@register_jitable
+@register_jitable(inline="always")
 def stall_blend(alpha, params):
     """Beard & McLain's blending function sigma(alpha) between linear and flat-plate lift.
 
@@ -100,7 +100,7 @@ def stall_blend(alpha, params):
     return 1.0 - (1.0 - p) * (1.0 - n)
 
 
-@register_jitable
+@register_jitable(inline="always")
 def lift_drag_coefficients(alpha, sin_a, cos_a, params):
     """Lift and drag coefficients C_L(alpha), C_D(alpha) (Beard & McLain Eqs. 4.9-4.11).
 
@@ -116,7 +116,7 @@ def lift_drag_coefficients(alpha, sin_a, cos_a, params):
     return cl, cd
 
 
-@register_jitable
+@register_jitable(inline="always")
 def _aerodynamics(state, wind_x, wind_h, q, delta_t, p):
     """The aerodynamic and propulsive terms of Eq. (1) shared by the derivatives and the
     load factor (one copy of the force model)."""
@@ -144,7 +144,7 @@ def _aerodynamics(state, wind_x, wind_h, q, delta_t, p):
             cx, cx_q, cx_de, cz, cz_q, cz_de)  # fmt: skip
 
 
-@register_jitable
+@register_jitable(inline="always")
 def load_factor(state, control, wind_x, wind_h, params):
     """Normal load factor ``n_z`` in g (1 in level flight, positive pulling up): the
     aerodynamic body-z specific force of Eq. (1) over ``-g`` (the thrust acts along body x).
@@ -158,7 +158,7 @@ def load_factor(state, control, wind_x, wind_h, params):
     return -a_z / params.gravity_mps2
 
 
-@register_jitable
+@register_jitable(inline="always")
 def longitudinal_derivatives(state, control, wind_x, wind_h, params):
     """Time derivative of the state, paper Eq. (1) with air-relative aerodynamics.
 
@@ -198,7 +198,7 @@ def longitudinal_derivatives(state, control, wind_x, wind_h, params):
     return x_dot, h_dot, u_dot, w_dot, theta_dot, q_dot
 
 
-@register_jitable
+@register_jitable(inline="always")
 def thrust_n(airspeed, delta_t, params):
     """Thrust of the simplified propulsion model, N (may be negative at low throttle)."""
     k = params.motor_constant_mps * delta_t

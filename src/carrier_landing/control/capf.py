@@ -39,9 +39,10 @@ from __future__ import annotations
 
 import time
 
+import numba
 import numpy as np
 
-from carrier_landing.control.capf_kernel import capf_kernel
+from carrier_landing.control.capf_kernel import capf_kernel, resampling_stages
 from carrier_landing.control.capf_types import (
     INFO_NAMES,
     INPUTS_HARD,
@@ -119,7 +120,7 @@ def adapt_temperature(temperature: float, ess_fraction: float, target: float) ->
     square root: half the step in ``log lambda`` that would match the ratio at once).
     """
     ratio = target / max(ess_fraction, 1e-3)
-    return float(np.clip(temperature * ratio**0.5, 1e-9, 1e9))
+    return min(max(temperature * ratio**0.5, 1e-9), 1e9)
 
 
 class CapfController:
@@ -170,14 +171,20 @@ class CapfController:
         n, h = settings.num_particles, settings.horizon
         self.jitter = np.array(state_jitter, dtype=float)
         self._use_jitter = bool(np.any(self.jitter > 0))
-        # The kernel's inputs: copies of the observation, and the random draws.
+        # The kernel's inputs: copies of the observation, and the random draws, only those
+        # the solve reads, drawn in this order every step (same seed, same numbers): the
+        # moves' normals (min(H_c, H), N, 2), the jitter's (H, N, 6) if any jitter, the
+        # uniforms of the stages that may resample (R, 1) systematic or (R, N) multinomial.
         self._state = np.zeros(6)
         self._last_control = np.zeros(2)
         self._deck = np.zeros(h + 1)
-        self._noise_u = np.zeros((h, n, 2))
-        self._noise_x = np.zeros((h, n, 6))
-        self._uniforms = np.zeros((h, n))
+        self._noise_u = np.zeros((min(settings.control_horizon, h), n, 2))
+        self._noise_x = np.zeros((h if self._use_jitter else 0, n, 6))
+        rows = resampling_stages(settings, self._use_jitter)
+        self._uniforms = np.zeros((rows, 1 if settings.resampling == RESAMPLING[
+            "systematic"] else n))  # fmt: skip
         self.workspace = allocate_workspace(n, h)
+        self._soft_inputs = settings.input_constraints == INPUTS_SOFT
         self._compile()
 
     def _compile(self) -> None:
@@ -194,11 +201,15 @@ class CapfController:
             wind_x=0.0,
             wind_h=0.0,
             noise_u=np.zeros((1, 2, 2)),
-            noise_x=np.zeros((1, 2, 6)),
-            uniforms=np.zeros((1, 2)),
+            noise_x=np.zeros((0, 2, 6)),
+            uniforms=np.zeros((0, 1)),
             jitter=np.zeros(6),
         )
         capf_kernel(scratch, p, self.aircraft, inputs, allocate_workspace(2, 1))
+        # The compiled function of these argument types, called without the dispatcher's
+        # type resolution of the NamedTuples (~10 us per call).
+        args = (scratch, p, self.aircraft, inputs, self.workspace)
+        self._kernel = capf_kernel.overloads[tuple(map(numba.typeof, args))].entry_point
 
     def reset(self, initial_control: np.ndarray) -> None:
         """Start a run: the temperature goes back to its initial value (the previous
@@ -222,38 +233,39 @@ class CapfController:
         np.copyto(self._state, observation.state)
         np.copyto(self._last_control, observation.last_control)
         np.copyto(self._deck, observation.deck_prediction_m)
-        self.rng.standard_normal(out=self._noise_u)
+        rng = self.rng
+        rng.standard_normal(out=self._noise_u)
         if self._use_jitter:
-            self.rng.standard_normal(out=self._noise_x)
-        self.rng.random(out=self._uniforms)
+            rng.standard_normal(out=self._noise_x)
+        if self._uniforms.size:
+            rng.random(out=self._uniforms)
         inputs = CapfInputs(
-            temperature=self.temperature,
-            state=self._state,
-            last_control=self._last_control,
-            deck_prediction=self._deck,
-            wind_x=float(observation.wind_x_mps),
-            wind_h=float(observation.wind_h_mps),
-            noise_u=self._noise_u,
-            noise_x=self._noise_x,
-            uniforms=self._uniforms,
-            jitter=self.jitter,
+            self.temperature,
+            self._state,
+            self._last_control,
+            self._deck,
+            float(observation.wind_x_mps),
+            float(observation.wind_h_mps),
+            self._noise_u,
+            self._noise_x,
+            self._uniforms,
+            self.jitter,
         )
-        capf_kernel(self.settings, self.problem, self.aircraft, inputs, self.workspace)
-        control = self.workspace.control.copy()
-        info = dict(zip(INFO_NAMES, self.workspace.info.tolist(), strict=True))
-        u_prev = self._last_control
+        ws = self.workspace
+        self._kernel(self.settings, self.problem, self.aircraft, inputs, ws)
+        ue, ut = ws.control.tolist()
+        info = dict(zip(INFO_NAMES, ws.info.tolist(), strict=True))
+        pe, pt = self._last_control.tolist()
         # The traditional method handles the input limits softly, so its estimate may leave
         # them; what it returns is saturated to the hard limits (the amount it exceeded them
         # by is kept in ``info`` and reported as the method's hard-constraint violation).
-        info["hard_violation"] = input_violation(control, u_prev, self.problem)
-        if self.settings.input_constraints == INPUTS_SOFT:
-            control[0], control[1] = project_control(
-                control[0], control[1], u_prev[0], u_prev[1], self.problem
-            )
+        info["hard_violation"] = input_violation((ue, ut), (pe, pt), self.problem)
+        if self._soft_inputs:
+            ue, ut = project_control(ue, ut, pe, pt, self.problem)
         if self.target_ess_fraction is not None and info["fallback"] == 0.0:
             fraction = info["ess_first_moves"] / self.settings.num_particles
             self.temperature = adapt_temperature(
                 self.temperature, fraction, self.target_ess_fraction
             )
         info["solve_time_s"] = time.perf_counter() - start
-        return control, info
+        return np.array((ue, ut)), info

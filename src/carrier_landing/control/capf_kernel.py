@@ -5,7 +5,7 @@ The virtual estimation problem and the readings of the paper chosen here are sta
 :func:`capf_kernel`, for ``N`` particles over the horizon ``t = k .. k+H``:
 
 1. every particle starts at the measured state with the last applied control ``u_{k-1}``;
-2. *forward stage* ``t -> t+1`` (:func:`_propagate_particle`, the same body on one core or
+2. *forward stage* ``t -> t+1`` (``_particle_body``, the same body on one core or
    on all): the parent's state is jittered, ``x~_t = x_t + eps`` (Eq. 9); a move is drawn
    at ``t < H_c`` (i.i.d. around trim, or ``u_{t-1} + N(0, sigma^2)``, Eqs. 30-32) and, with
    hard inputs, projected onto the box-and-increment set (Eq. 36); after the last move the
@@ -14,7 +14,11 @@ The virtual estimation problem and the readings of the paper chosen here are sta
    and its cost computed by :func:`~carrier_landing.control.rollout.stage_transition`,
    the one horizon step that MPPI's rollouts use too;
 3. the weights are normalised and resampled (systematic or multinomial) when the effective
-   sample size falls below ``resample_threshold * N`` (never after the last stage);
+   sample size falls below ``resample_threshold * N`` (never after the last stage), except
+   where nothing random is left to draw (:func:`resampling_can_help`): after the last move
+   with no state jitter every particle's path is deterministic, so resampling would only
+   copy paths; there the log-weights are accumulated instead (exact importance sampling of
+   the drawn moves, with less variance than resampling copies);
 4. *smoothing* of the first moves: ``genealogy`` (a first move's weight is the total final
    weight of its descendants) or ``ffbsm`` (the backward pass of Eqs. 26-28,
    :func:`_ffbsm_step`);
@@ -26,6 +30,9 @@ If every particle's weight is zero or non-finite the kernel returns the last con
 sets ``fallback``. Everything the kernel touches is passed in (:mod:`.capf_types`): the
 ``CapfSettings``, the ``CapfInputs`` of the solve and the preallocated ``CapfWorkspace``;
 it allocates nothing but the sorted uniforms of multinomial resampling.
+
+Speed (``docs/performance.md``): compiled with :data:`FASTMATH` (LLVM fast-math without
+``nnan`` / ``ninf``, so the ``isfinite`` checks still hold); the model is inlined into RK4.
 """
 
 from __future__ import annotations
@@ -54,6 +61,8 @@ from carrier_landing.smc import (
     systematic_resample,
 )
 
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
 
 class _Scales(NamedTuple):
     """Constants of one solve shared by every particle."""
@@ -63,7 +72,7 @@ class _Scales(NamedTuple):
     use_jitter: bool
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def capf_kernel(settings, problem, aircraft, inputs, workspace):
     """One CAPF solve (module docstring): the control into ``workspace.control``, the
     diagnostics into ``workspace.info``.
@@ -92,7 +101,8 @@ def capf_kernel(settings, problem, aircraft, inputs, workspace):
         if s.parallel:
             _forward_stage_parallel(s, problem, aircraft, inputs, ws, t, scales)
         else:
-            _forward_stage_serial(s, problem, aircraft, inputs, ws, t, scales)
+            for j in range(n):
+                _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
         log_norm = normalize_log_weights(ws.new_log_weights, ws.scratch)
         if log_norm == -np.inf:
             # Every particle infeasible or non-finite: keep the previous control.
@@ -105,7 +115,7 @@ def capf_kernel(settings, problem, aircraft, inputs, workspace):
         ess = effective_sample_size(ws.scratch)
         if ess < ess_min:
             ess_min = ess
-        if _resample_stage(s, inputs, ws, t, log_norm, ess):
+        if _resample_stage(s, inputs, ws, t, log_norm, ess, use_jitter):
             num_resamples += 1
     _smooth_first_moves(s, problem, ws, use_jitter, inputs.jitter)
     _write_control(s, problem, inputs, ws)
@@ -129,15 +139,42 @@ def _start_particles(s, inputs, ws):
 
 
 @register_jitable
-def _resample_stage(s, inputs, ws, t, log_norm, ess):
-    """Store the normalised weights of stage ``t + 1`` and resample if the ESS is low
-    (never after the last stage). Returns whether it resampled."""
+def resampling_can_help(s, t, use_jitter):
+    """Whether resampling the set at horizon step ``t + 1`` can change the solve's law.
+
+    Not after the last stage; and not where no random number is drawn after step ``t + 1``
+    (no state jitter and ``t + 1 >= H_c``: every later move is held, every later state a
+    deterministic function of the particle's path), when ``held_importance_sampling`` is
+    set and the threshold is below 1 (1 asks for Algorithm 1's resampling at every step).
+    The uniforms the controller draws cover exactly the stages where this is true, a prefix
+    ``t = 0 .. R-1`` of the horizon (:func:`resampling_stages`)."""
+    if t + 1 >= s.horizon:
+        return False
+    if (
+        s.held_importance_sampling
+        and s.resample_threshold < 1.0
+        and not use_jitter
+        and t + 1 >= s.control_horizon
+    ):
+        return False
+    return True
+
+
+def resampling_stages(settings, use_jitter: bool) -> int:
+    """How many leading stages may resample (the rows of uniforms a solve needs)."""
+    return sum(1 for t in range(settings.horizon) if resampling_can_help(settings, t, use_jitter))
+
+
+@register_jitable
+def _resample_stage(s, inputs, ws, t, log_norm, ess, use_jitter):
+    """Store the normalised weights of stage ``t + 1`` and resample if the ESS is low and
+    resampling can help (:func:`resampling_can_help`). Returns whether it resampled."""
     n = s.num_particles
     weights, resampled, lw, lw_new = ws.weights, ws.resampled, ws.log_weights, ws.new_log_weights
     normalised, idx = ws.scratch, ws.indices
     for j in range(n):
         weights[t + 1, j] = normalised[j]
-    if t + 1 < s.horizon and ess < s.resample_threshold * n:
+    if ess < s.resample_threshold * n and resampling_can_help(s, t, use_jitter):
         if s.resampling == RESAMPLING_SYSTEMATIC:
             systematic_resample(normalised, inputs.uniforms[t, 0], idx)
         else:
@@ -235,8 +272,7 @@ def _write_diagnostics(s, problem, inputs, ws, ess_min, num_resamples):
     info[INFO.fallback] = 0.0
 
 
-@register_jitable
-def _propagate_particle(s, problem, aircraft, inputs, ws, t, j, scales):
+def _particle_body(s, problem, aircraft, inputs, ws, t, j, scales):
     """Move particle ``j`` from horizon step ``t`` to ``t + 1`` and weight it (the one
     body of the serial and the parallel forward stage). The arrays are taken out of their
     NamedTuples once, at the top: taking them out at each use slowed this loop by ~25 %."""
@@ -284,20 +320,19 @@ def _propagate_particle(s, problem, aircraft, inputs, ws, t, j, scales):
     lw_new[j] = lw[p] - cost * scales.inv_temperature - penalty * scales.inv_two_sigma2
 
 
-# The forward stage on one core and on all: the loop differs, the body is one function.
-@njit(cache=True, error_model="numpy")
-def _forward_stage_serial(s, problem, aircraft, inputs, ws, t, scales):
-    for j in range(s.num_particles):
-        _propagate_particle(s, problem, aircraft, inputs, ws, t, j, scales)
+# One compiled body for the serial and the parallel loop (same bits). Not inline="always":
+# in the prange loop Numba 0.68 then gave wrong answers (tests/test_capf.py posterior mean,
+# N = 20 000, off by 7 se); in the serial loop only, fast-math rounds the two differently.
+_propagate_particle_call = njit(error_model="numpy", fastmath=FASTMATH)(_particle_body)
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)
 def _forward_stage_parallel(s, problem, aircraft, inputs, ws, t, scales):
     for j in prange(s.num_particles):
-        _propagate_particle(s, problem, aircraft, inputs, ws, t, j, scales)
+        _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _ffbsm_step(s, problem, t, ws, use_jitter, jitter):
     """One backward step of FFBSm (Eqs. 26-28): ``ws.smoothed_next`` (the set at ``t``)
     from ``ws.smoothed`` (the set at ``t + 1``).

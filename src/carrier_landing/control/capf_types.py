@@ -69,7 +69,10 @@ class CapfSettings(NamedTuple):
 
     ``prior``, ``input_constraints``, ``smoother``, ``resampling`` and ``output`` take the
     module's mode constants (``PRIOR_*``, ``INPUTS_*``, ``SMOOTHER_*``, ``RESAMPLING_*``,
-    ``OUTPUT_*``); ``parallel`` propagates the particles on all cores.
+    ``OUTPUT_*``); ``parallel`` propagates the particles on all cores;
+    ``held_importance_sampling`` skips the resampling that cannot help (no state jitter,
+    after the last move, threshold below 1: the weights are accumulated instead, see
+    :func:`carrier_landing.control.capf_kernel.resampling_can_help`).
     """
 
     num_particles: int
@@ -90,6 +93,7 @@ class CapfSettings(NamedTuple):
     barrier_beta: float
     barrier_sigma: float
     parallel: bool = False
+    held_importance_sampling: bool = True
 
 
 class CapfInputs(NamedTuple):
@@ -102,10 +106,13 @@ class CapfInputs(NamedTuple):
         deck_prediction: deck heave predicted at ``k .. k+H``, shape ``(H+1,)``.
         wind_x: horizontal wind (m/s), held over the horizon.
         wind_h: vertical wind (m/s, up), held over the horizon.
-        noise_u: standard normals of the moves, ``(H, N, 2)``.
+        noise_u: standard normals of the moves, ``(min(H_c, H), N, 2)`` (row ``t`` for the
+            move at horizon step ``t``; more rows are allowed and ignored).
         noise_x: standard normals of the state jitter, ``(H, N, 6)`` (read only where
             ``jitter > 0``).
-        uniforms: uniforms in [0, 1) for resampling, ``(H, N)``.
+        uniforms: uniforms in [0, 1) for resampling, one row per stage that may resample
+            (``R`` of :func:`~carrier_landing.control.capf_kernel.resampling_stages`, a
+            prefix of the horizon): ``(R, 1)`` for systematic, ``(R, N)`` for multinomial.
         jitter: std of the virtual process noise per state component, ``(6,)``.
     """
 
