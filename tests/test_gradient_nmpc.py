@@ -115,7 +115,7 @@ def test_every_constraint_holds_at_the_solution():
     u, info = c.step(_obs(x0, np.zeros(13), WIND))
     assert info["fallback"] == 0.0
     w = c._guess
-    params = np.concatenate([x0, TRIM.control(), np.zeros(13), WIND])
+    params = np.concatenate([x0, TRIM.control(), np.zeros(13), np.tile(WIND, 13)])  # wind per step
     assert c._violation(w, params) < 1e-6
     moves = w[:8].reshape(4, 2)
     steps = np.diff(np.vstack([TRIM.control(), moves]), axis=0)

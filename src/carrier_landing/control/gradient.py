@@ -11,7 +11,15 @@ last is held to the end of the horizon, as for the CAPF) and ``X_1 .. X_H``; equ
 constraints ``X_{t+1} = RK4(X_t, U_t)``; the input box (Eq. 13) as variable bounds; the
 increment bounds (Eq. 14) and the normalised state margins (Eqs. 15-21, ``<= 0``) as
 inequality constraints. Parameters: the measured state, the last applied control, the
-predicted deck heave over the horizon and the wind estimate.
+predicted deck heave over the horizon and the wind at each horizon step.
+
+The wind is a per-stage parameter, ``(H + 1, 2)`` (``wind_x, wind_h`` at steps
+``k .. k+H``, the steps of the deck prediction): the shooting step ``t -> t+1`` integrates
+with the wind of step ``t`` held (as the plant does over a control period), and the cost
+and margins at ``X_{t+1}`` use the wind of step ``t+1`` (the air the aircraft meets there).
+The causal controllers (:meth:`GradientNMPC.step`) know only the wind observed now and
+pass it repeated, which is the held-wind problem exactly; the non-causal ``oracle``
+(:mod:`carrier_landing.control.oracle`) passes the true future wind (:meth:`GradientNMPC.solve`).
 
 * ``nmpc-ipopt`` solves the NLP to convergence with IPOPT (interior point, exact Hessian by
   algorithmic differentiation), warm-started from the shifted previous solution.
@@ -119,7 +127,7 @@ class GradientNMPC:
         x0 = ca.SX.sym("x0", 6)
         u_prev = ca.SX.sym("u_prev", 2)
         deck = ca.SX.sym("deck", h + 1)
-        wind = ca.SX.sym("wind", 2)
+        wind = ca.SX.sym("wind", 2 * (h + 1))  # (wind_x, wind_h) at steps k .. k+H
         cost = 0
         g, lbg, ubg = [], [], []
         previous_state = x0
@@ -127,11 +135,11 @@ class GradientNMPC:
         p = problem
         for t in range(h):
             control = u[min(t, hc - 1)]
+            wx, wh = wind[2 * t], wind[2 * t + 1]  # held over the step t -> t+1
             nxt = ca.vertcat(
-                *rk4_tuple(
-                    previous_state, control, wind[0], wind[1], aircraft, p.dt, config.substeps
-                )
+                *rk4_tuple(previous_state, control, wx, wh, aircraft, p.dt, config.substeps)
             )
+            wx, wh = wind[2 * t + 2], wind[2 * t + 3]  # met at X_{t+1}
             g.append(x[t] - nxt)
             lbg += [0.0] * 6
             ubg += [0.0] * 6
@@ -140,11 +148,11 @@ class GradientNMPC:
                 lbg += [-p.delta_e_step_max, -p.delta_t_step_max]
                 ubg += [p.delta_e_step_max, p.delta_t_step_max]
             stage, margins = stage_cost_and_margins(
-                x[t], control, previous_control, deck[t + 1], wind[0], wind[1], p
+                x[t], control, previous_control, deck[t + 1], wx, wh, p
             )
             cost = cost + stage
             if p.q_load > 0.0:
-                cost = cost + load_penalty(x[t], control, wind[0], wind[1], aircraft, p)
+                cost = cost + load_penalty(x[t], control, wx, wh, aircraft, p)
             g.append(ca.vertcat(*margins))
             lbg += [-ca.inf] * NUM_STATE_MARGINS
             ubg += [0.0] * NUM_STATE_MARGINS
@@ -187,13 +195,17 @@ class GradientNMPC:
         self.failures = 0
         self.iterations = []
 
-    def _initial_guess(self, state: np.ndarray, last_control: np.ndarray, wind) -> np.ndarray:
+    def _initial_guess(
+        self, state: np.ndarray, last_control: np.ndarray, wind, shift: bool = True
+    ) -> np.ndarray:
         """Shifted previous moves (or the last control, cold), rolled out from the measured
-        state so that the shooting constraints hold exactly at the start of the solve."""
+        state with the wind of each step (``wind``: ``(H + 1, 2)``), so that the shooting
+        constraints hold exactly at the start of the solve. ``shift = False``: the previous
+        moves as they are (a second solve of the same step)."""
         h, hc = self._h, self._hc
         if self._guess is not None and self.config.warm_start:
             u = self._guess[: self._n_u].reshape(hc, 2)
-            u = np.vstack([u[1:], u[-1:]]) if hc > 1 else u.copy()
+            u = np.vstack([u[1:], u[-1:]]) if hc > 1 and shift else u.copy()
         else:
             u = np.tile(last_control, (hc, 1))
         xs = []
@@ -203,8 +215,8 @@ class GradientNMPC:
                 rk4_tuple(
                     s,
                     u[min(t, hc - 1)],
-                    wind[0],
-                    wind[1],
+                    wind[t, 0],
+                    wind[t, 1],
                     self.aircraft,
                     self.problem.dt,
                     self.config.substeps,
@@ -213,13 +225,44 @@ class GradientNMPC:
             xs.append(s)
         return np.concatenate([u.ravel(), np.concatenate(xs)])
 
+    def warm_start_path(self, state: np.ndarray, last_control: np.ndarray, wind) -> np.ndarray:
+        """The states ``X_1 .. X_H`` (``(H, 6)``) the next solve starts from: the shifted
+        previous plan rolled out from ``state`` in ``wind`` (``(H + 1, 2)``)."""
+        guess = self._initial_guess(state, last_control, np.asarray(wind, dtype=float))
+        return guess[self._n_u :].reshape(self._h, 6)
+
+    def planned_states(self) -> np.ndarray | None:
+        """The predicted states ``X_1 .. X_H`` of the last successful solve (``None``
+        before one, or after a failed one)."""
+        return None if self._guess is None else self._guess[self._n_u :].reshape(self._h, 6)
+
     def step(self, observation: Observation):
-        """Solve at the measured state; returns ``(control, info)``."""
+        """Solve at the measured state, the observed wind held over the horizon; returns
+        ``(control, info)``."""
+        now = [float(observation.wind_x_mps), float(observation.wind_h_mps)]
+        wind = np.tile(now, (self._h + 1, 1))
+        return self.solve(
+            observation.state, observation.last_control, observation.deck_prediction_m, wind
+        )
+
+    def solve(
+        self, state, last_control, deck_m, wind, shift: bool = True
+    ) -> tuple[np.ndarray, dict[str, float]]:
+        """Solve from ``state`` with the deck term ``deck_m`` (``H + 1`` values, steps
+        ``k .. k+H``) and the wind ``wind`` (``(H + 1, 2)``: ``wind_x, wind_h`` at the same
+        steps); returns ``(control, info)`` as :meth:`step`. ``shift = False`` solves the
+        same step again, warm-started from the last solution unshifted."""
         start = time.perf_counter()
-        state, last = observation.state, observation.last_control
-        wind = (float(observation.wind_x_mps), float(observation.wind_h_mps))
-        params = np.concatenate([state, last, observation.deck_prediction_m, wind])
-        guess = self._initial_guess(state, last, wind)
+        state = np.asarray(state, dtype=float)
+        last = np.asarray(last_control, dtype=float)
+        wind = np.asarray(wind, dtype=float)
+        if wind.shape != (self._h + 1, 2) or np.shape(deck_m) != (self._h + 1,):
+            raise ValueError(
+                f"wind must be ({self._h + 1}, 2) and deck_m ({self._h + 1},); "
+                f"got {wind.shape} and {np.shape(deck_m)}"
+            )
+        params = np.concatenate([state, last, deck_m, wind.ravel()])
+        guess = self._initial_guess(state, last, wind, shift)
         args = {
             "x0": guess,
             "p": params,
@@ -234,28 +277,7 @@ class GradientNMPC:
             args["lam_g0"] = self._lam_g
             args["lam_x0"] = self._lam_x
         fallback = False
-        try:
-            sol = self._solver(**args)
-            stats = self._solver.stats()
-            w = np.asarray(sol["x"]).ravel()
-            finite = bool(np.all(np.isfinite(w)))
-            if self.method == "rti":
-                # One SQP iteration is "not converged" by construction: judge it by the
-                # constraint violation below.
-                ok = finite
-            else:
-                ok = finite and (
-                    bool(stats.get("success", False))
-                    or stats.get("return_status") in ACCEPTABLE_IPOPT_STATUSES
-                )
-            iterations = int(stats.get("iter_count", 0))
-        except RuntimeError:
-            ok, w, iterations = False, guess, 0
-        if ok:
-            # IPOPT returns a converged point; one SQP iteration leaves a second-order
-            # residual of the shooting constraints (around 1e-3 in m and m/s here), which
-            # the next iteration (next control step) keeps reducing.
-            ok = self._violation(w, params) < (1e-4 if self.method == "ipopt" else 0.1)
+        ok, w, sol, iterations = self._run_solver(args, guess, params)
         if ok:
             self._guess = w
             self._lam_g = np.asarray(sol["lam_g"]).ravel()
@@ -289,6 +311,33 @@ class GradientNMPC:
             "solve_time_s": time.perf_counter() - start,
         }
         return control, info
+
+    def _run_solver(self, args: dict, guess: np.ndarray, params: np.ndarray):
+        """``(ok, w, solution, iterations)`` of one call of the NLP solver."""
+        sol = None
+        try:
+            sol = self._solver(**args)
+            stats = self._solver.stats()
+            w = np.asarray(sol["x"]).ravel()
+            finite = bool(np.all(np.isfinite(w)))
+            if self.method == "rti":
+                # One SQP iteration is "not converged" by construction: judge it by the
+                # constraint violation below.
+                ok = finite
+            else:
+                ok = finite and (
+                    bool(stats.get("success", False))
+                    or stats.get("return_status") in ACCEPTABLE_IPOPT_STATUSES
+                )
+            iterations = int(stats.get("iter_count", 0))
+        except RuntimeError:
+            ok, w, iterations = False, guess, 0
+        if ok:
+            # IPOPT returns a converged point; one SQP iteration leaves a second-order
+            # residual of the shooting constraints (around 1e-3 in m and m/s here), which
+            # the next iteration (next control step) keeps reducing.
+            ok = self._violation(w, params) < (1e-4 if self.method == "ipopt" else 0.1)
+        return ok, w, sol, iterations
 
     def _violation(self, w: np.ndarray, params: np.ndarray) -> float:
         """Largest violation of the NLP's constraints and bounds at ``w``."""

@@ -86,6 +86,12 @@ class ControllerSetup(NamedTuple):
             servo lag and rate limit, throttle lag; time constants 0 for the ideal
             actuators), for a controller that includes them in its prediction model;
             ``None`` where no run built the setup.
+        truth: for a *non-causal* controller only (one named in
+            :data:`~carrier_landing.control.registry.NON_CAUSAL_CONTROLLERS`, or a factory
+            with ``non_causal = True``): the run's truth preview
+            (:class:`~carrier_landing.simulation.truth_preview.TruthPreview`: the true state
+            now, the true deck term and wind over the horizon). Such a controller is a
+            bound, not a competitor (``docs/oracle.md``). ``None`` for every other one.
     """
 
     name: str
@@ -97,6 +103,7 @@ class ControllerSetup(NamedTuple):
     rng: np.random.Generator
     settings: Any
     actuators: Any = None
+    truth: Any = None
 
 
 @runtime_checkable

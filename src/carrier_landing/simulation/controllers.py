@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from carrier_landing.control.interface import ControllerSetup, check_controller
-from carrier_landing.control.registry import resolve_factory
+from carrier_landing.control.registry import is_non_causal, resolve_factory
 from carrier_landing.errors import ControllerError
 from carrier_landing.simulation.log import BASE_COLUMNS
 
@@ -32,6 +32,7 @@ def build_controller(
     dt: float,
     rng: np.random.Generator,
     actuators=None,
+    truth=None,
 ):
     """``(name, controller)`` for one run.
 
@@ -42,6 +43,8 @@ def build_controller(
         actuators: the actuator dynamics
             (:class:`~carrier_landing.simulation.actuators.ActuatorDynamics`), handed to the
             factory as ``ControllerSetup.actuators``.
+        truth: the run's truth preview, handed as ``ControllerSetup.truth`` to a non-causal
+            controller only (:func:`asks_for_truth`).
 
     Raises:
         ControllerError: the name cannot be resolved, the factory raises, or the object
@@ -61,8 +64,9 @@ def build_controller(
                 f"controller must be a name, a factory or a Controller; got {controller!r}"
             )
         settings = getattr(controller_config, section, None)
+        known = truth if is_non_causal(controller) or is_non_causal(factory) else None
         setup = ControllerSetup(
-            name, dt, problem, aircraft, trim_point, limits, rng, settings, actuators
+            name, dt, problem, aircraft, trim_point, limits, rng, settings, actuators, known
         )
         try:
             built = factory(setup)
@@ -83,3 +87,15 @@ def build_controller(
             "rename them"
         )
     return name, built
+
+
+def asks_for_truth(controller) -> bool:
+    """Whether the controller of a run (a name, a factory or an object) is non-causal and is
+    to be given the truth preview (:func:`carrier_landing.control.registry.is_non_causal`)."""
+    if hasattr(controller, "step") and not isinstance(controller, type):
+        return False  # an object built already: no setup to hand the truth through
+    if is_non_causal(controller):
+        return True
+    if isinstance(controller, str):
+        return is_non_causal(resolve_factory(controller)[0])
+    return False

@@ -135,6 +135,8 @@ class Flight:
             return None
         truth = self._truth = observe_truth(run, state, self.airspeed)
         self.airspeed = truth.airspeed_mps
+        if run.truth_preview is not None:  # a non-causal controller's (docs/oracle.md)
+            run.truth_preview.update(k, state, truth)
         climbing = self.count.waveoff_step is not None
         self.status = self.touchdown.update(
             k, run.dt_s, state[X], truth.gap_m, truth.rel_rate_mps, truth.theta_rad, climbing

@@ -27,11 +27,12 @@ from carrier_landing.guidance.deck_compensation import DeckCompensation
 from carrier_landing.guidance.glide_slope import GlideSlope, glide_slope_height
 from carrier_landing.guidance.predictors import build_predictor
 from carrier_landing.simulation.actuators import IDEAL, ActuatorDynamics
-from carrier_landing.simulation.controllers import build_controller
+from carrier_landing.simulation.controllers import asks_for_truth, build_controller
 from carrier_landing.simulation.faults import DeckObservationChannel, faulty_plant
 from carrier_landing.simulation.radar import PrecisionRadar, RadarParams
 from carrier_landing.simulation.sensors import AirDataParams, AirDataWind, Sensors
 from carrier_landing.simulation.touchdown import TouchdownLimits
+from carrier_landing.simulation.truth_preview import TruthPreview
 from carrier_landing.simulation.waveoff import WaveOffMonitor
 
 PAPER_INITIAL_STATE = (-2500.0, 135.0, 70.0, 0.0, math.radians(-3.5), 0.0)
@@ -75,6 +76,8 @@ class Run:
     final_window_s: float
     labels: dict[str, Any] = field(default_factory=dict)  # copied into the summary
     actuators: ActuatorDynamics = IDEAL
+    # The truth a non-causal controller is given (ControllerSetup.truth); None otherwise.
+    truth_preview: TruthPreview | None = None
 
 
 def air_path_angle_deg(glide_slope_deg: float, airspeed_mps: float, wind_x_mps: float) -> float:
@@ -258,8 +261,11 @@ def build_run(scenario: ScenarioConfig, seed: int, controller=None) -> Run:
     sensors = _sensors(scenario, streams.sensors, preset.params.air_density_kgpm3, steady_wind_x)
     actuators = actuator_dynamics(scenario)
     predictor = _predictor(scenario, env, sensors, streams.predictor)
+    compensation = scenario.guidance.schedule(problem.x_land_m)
+    chosen = controller or scenario.controller.kind
+    truth = TruthPreview(env, compensation, dt) if asks_for_truth(chosen) else None
     name, ctrl = build_controller(
-        controller or scenario.controller.kind,
+        chosen,
         scenario.controller,
         problem,
         preset.params,
@@ -268,6 +274,7 @@ def build_run(scenario: ScenarioConfig, seed: int, controller=None) -> Run:
         dt,
         streams.controller,
         actuators,
+        truth,
     )
     state = initial_state(scenario, preset, trim_point, steady_wind_x)
     plant, dispersion = draw_dispersion(scenario, streams.dispersion, preset.params)
@@ -294,10 +301,11 @@ def build_run(scenario: ScenarioConfig, seed: int, controller=None) -> Run:
         deck_channel=DeckObservationChannel(scenario.faults, dt, streams.faults),
         waveoff=_waveoff(scenario, problem, streams.radar),
         touchdown=_touchdown(scenario, problem),
-        deck_compensation=scenario.guidance.schedule(problem.x_land_m),
+        deck_compensation=compensation,
         initial_state=state,
         reference_speed_mps=preset.reference_speed_mps,
         final_window_s=scenario.landing.final_window_s,
         labels=_labels(scenario, env, dispersion),
         actuators=actuators,
+        truth_preview=truth,
     )
