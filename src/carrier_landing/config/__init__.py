@@ -31,6 +31,7 @@ from carrier_landing.config.loading import (
     with_overrides,
 )
 from carrier_landing.config.models import (
+    AclsConfig,
     ActuatorConfig,
     AircraftConfig,
     CapfConfig,
@@ -41,6 +42,9 @@ from carrier_landing.config.models import (
     FaultConfig,
     GradientNmpcConfig,
     LandingConfig,
+    LqrConfig,
+    MppiConfig,
+    OracleConfig,
     PredictorConfig,
     SensorConfig,
     StateConstraints,
@@ -49,6 +53,7 @@ from carrier_landing.config.models import (
 from carrier_landing.config.scenario import ScenarioConfig, approach_duration_s
 
 __all__ = [
+    "AclsConfig",
     "ActuatorConfig",
     "AircraftConfig",
     "AirwakeConfig",
@@ -62,6 +67,9 @@ __all__ = [
     "FaultConfig",
     "GradientNmpcConfig",
     "LandingConfig",
+    "LqrConfig",
+    "MppiConfig",
+    "OracleConfig",
     "PredictorConfig",
     "ScenarioConfig",
     "SensorConfig",

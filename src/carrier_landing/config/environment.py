@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Literal
 
 from pydantic import Field, model_validator
 
-from carrier_landing.config.models import _Strict
+from carrier_landing.config.base import Strict as _Strict
 from carrier_landing.environment.wind import TURBULENCE_MODELS, WIND_SCALE_NAMES, get_wind_scale
 
 if TYPE_CHECKING:

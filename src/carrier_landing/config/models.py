@@ -1,18 +1,31 @@
-"""The sections of a scenario other than the environment: aircraft, actuators, controller,
-sensors, predictor, landing, dispersion, faults and wave-off.
+"""The sections of a scenario other than the environment and the controller
+(:mod:`carrier_landing.config.controllers`): aircraft, actuators, sensors, predictor,
+landing, dispersion, faults and wave-off.
 
 Every model forbids unknown keys (a typo is an error) and non-finite numbers.
 """
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, model_validator
 
+from carrier_landing.config.base import Strict as _Strict
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+# The controller section lives in its own module; its models are re-exported here.
+from carrier_landing.config.controllers import (  # noqa: F401
+    AclsConfig,
+    CapfConfig,
+    ControllerConfig,
+    ControllerKind,
+    CostWeights,
+    GradientNmpcConfig,
+    LqrConfig,
+    MppiConfig,
+    OracleConfig,
+    StateConstraints,
+)
 
 
 class AircraftConfig(_Strict):
@@ -67,134 +80,6 @@ class ActuatorConfig(_Strict):
             self.delta_e_step_max_rad,
             self.delta_t_step_max,
         )
-
-
-class CostWeights(_Strict):
-    """Weights of the NMPC cost (``carrier_landing.control.problem``), SI units."""
-
-    height: float = Field(200.0, ge=0.0, description="on the glide-slope height error, 1/m^2")
-    speed: float = Field(2.0, ge=0.0, description="on the airspeed error, s^2/m^2")
-    flight_path: float = Field(2000.0, ge=0.0, description="on the flight-path error, 1/rad^2")
-    pitch_rate: float = Field(5.0, ge=0.0, description="on the pitch rate, s^2/rad^2")
-    delta_e: float = Field(10.0, ge=0.0, description="on elevator minus trim, 1/rad^2")
-    delta_t: float = Field(1.0, ge=0.0, description="on throttle minus trim")
-    delta_e_rate: float = Field(100.0, ge=0.0, description="on elevator increments, 1/rad^2")
-    delta_t_rate: float = Field(10.0, ge=0.0, description="on throttle increments")
-    load_factor: float = Field(
-        0.0,
-        ge=0.0,
-        description="on the normal load factor outside [n_z_min_g, n_z_max_g], 1/g^2 "
-        "(a soft n_z limit; 0: off)",
-    )
-
-
-class StateConstraints(_Strict):
-    """Soft state constraints, paper Eqs. (15)-(21)."""
-
-    u_max_mps: float = Field(100.0, gt=0.0, le=300.0)
-    w_max_mps: float = Field(15.0, gt=0.0, le=100.0)
-    alpha_min_deg: float = Field(-10.0, ge=-30.0, le=0.0)
-    alpha_max_deg: float = Field(12.0, ge=0.0, le=30.0)
-    theta_min_deg: float = Field(-20.0, ge=-60.0, le=0.0)
-    theta_max_deg: float = Field(20.0, ge=0.0, le=60.0)
-    q_max_radps: float = Field(1.0, gt=0.0, le=10.0)
-    n_z_min_g: float = Field(-0.5, ge=-5.0, le=1.0, description="soft load-factor limit (below)")
-    n_z_max_g: float = Field(2.5, ge=1.0, le=10.0, description="soft load-factor limit (above)")
-
-
-class CapfConfig(_Strict):
-    """Settings of one CAPF controller (paper Section 4, Table 3)."""
-
-    num_particles: int = Field(50, ge=2, le=100_000, description="N")
-    horizon: int = Field(8, ge=1, le=500, description="prediction horizon H_p, steps")
-    control_horizon: int = Field(
-        1, ge=1, le=500, description="H_c: 1 = one move held over the horizon; H = a move per step"
-    )
-    substeps: int = Field(1, ge=1, le=20, description="RK4 substeps of the prediction model")
-    smoother: Literal["ffbsm", "genealogy"] = "ffbsm"
-    resampling: Literal["systematic", "multinomial"] = "systematic"
-    resample_threshold: float = Field(
-        0.5, ge=0.0, le=1.0, description="resample when ESS < threshold N (1: every step)"
-    )
-    output: Literal["mean", "best"] = "mean"
-    sampling_std_delta_e_rad: float = Field(0.01, gt=0.0, le=1.0)
-    sampling_std_delta_t: float = Field(0.01, gt=0.0, le=1.0)
-    temperature: float = Field(1.0, gt=0.0, le=1e9, description="lambda: weights exp(-J/lambda)")
-    target_ess_fraction: float | None = Field(
-        0.2, gt=0.0, lt=1.0, description="adapt lambda towards this ESS/N of the first moves"
-    )
-    barrier_alpha: float = Field(10.0, gt=0.0)
-    barrier_beta: float = Field(10.0, gt=0.0)
-    barrier_sigma: float = Field(0.1, gt=0.0)
-    state_jitter: tuple[float, float, float, float, float, float] = Field(
-        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), description="std of the virtual process noise (Eq. 9)"
-    )
-
-    @model_validator(mode="after")
-    def _horizons(self) -> CapfConfig:
-        if self.control_horizon > self.horizon:
-            raise ValueError(
-                f"control_horizon ({self.control_horizon}) must not exceed horizon ({self.horizon})"
-            )
-        if any(v < 0 for v in self.state_jitter):
-            raise ValueError(f"state_jitter must be >= 0; got {self.state_jitter}")
-        return self
-
-
-def _traditional_capf() -> CapfConfig:
-    return CapfConfig(sampling_std_delta_e_rad=0.05, sampling_std_delta_t=0.05)
-
-
-class GradientNmpcConfig(_Strict):
-    """The gradient-based NMPC baseline (``nmpc-ipopt``, ``nmpc-rti``)."""
-
-    horizon: int = Field(8, ge=1, le=500, description="prediction horizon H_p, steps")
-    control_horizon: int = Field(1, ge=1, le=500, description="moves; the last one is held")
-    substeps: int = Field(1, ge=1, le=20, description="RK4 substeps (as the CAPF's)")
-    max_iterations: int = Field(100, ge=1, le=10_000, description="IPOPT iteration limit")
-    tolerance: float = Field(1e-6, gt=0.0, le=1.0, description="IPOPT tolerance")
-    max_cpu_time_s: float = Field(1.0, gt=0.0, le=60.0, description="IPOPT time limit")
-    warm_start: bool = Field(True, description="start from the shifted previous solution")
-
-    @model_validator(mode="after")
-    def _horizons(self) -> GradientNmpcConfig:
-        if self.control_horizon > self.horizon:
-            raise ValueError(
-                f"control_horizon ({self.control_horizon}) must not exceed horizon ({self.horizon})"
-            )
-        return self
-
-
-# A controller name: built in (carrier_landing.control.registry), an installed entry point
-# or an import path "module:Factory" (resolved when a run is built).
-ControllerKind = str
-
-
-class ControllerConfig(_Strict):
-    """The NMPC problem (shared) and the settings of each solver."""
-
-    kind: ControllerKind = Field(
-        "capf-improved",
-        description="controller: a built-in name, an installed entry point or 'module:Factory'",
-    )
-    weights: CostWeights = CostWeights()
-    constraints: StateConstraints = StateConstraints()
-    capf_improved: CapfConfig = CapfConfig()
-    capf: CapfConfig = Field(default_factory=_traditional_capf)
-    nmpc: GradientNmpcConfig = GradientNmpcConfig()
-    options: dict[str, Any] = Field(
-        default_factory=dict,
-        description="settings handed to a user's controller (ControllerSetup.settings)",
-    )
-
-    @field_validator("kind")
-    @classmethod
-    def _known_kind(cls, kind: str) -> str:
-        from carrier_landing.control.registry import describe_choices, is_known
-
-        if not is_known(kind):
-            raise ValueError(f"must be {describe_choices()}; got {kind!r}")
-        return kind
 
 
 class SensorConfig(_Strict):

@@ -32,8 +32,15 @@ BUILTIN_CONTROLLERS: dict[str, tuple[str, str]] = {
     "nmpc-ipopt": ("carrier_landing.control.factories:ipopt_nmpc", "nmpc"),
     "nmpc-rti": ("carrier_landing.control.factories:rti_nmpc", "nmpc"),
     "hold-trim": ("carrier_landing.control.hold:HoldTrim", "options"),
+    "mppi": ("carrier_landing.control.mppi:build_mppi", "mppi"),
+    "acls-pid": ("carrier_landing.control.acls:AclsPid", "acls"),
+    "lqr": ("carrier_landing.control.lqr:Lqr", "lqr"),
+    "oracle": ("carrier_landing.control.oracle:OracleNMPC", "oracle"),
 }
 CONTROLLER_KINDS = tuple(BUILTIN_CONTROLLERS)
+# Non-causal controllers: given the true future (ControllerSetup.truth), they bound what
+# prediction is worth and are never competitors (docs/oracle.md); reports label them so.
+NON_CAUSAL_CONTROLLERS = frozenset({"oracle"})
 # Section of [controller] that a user's controller receives as its settings.
 USER_SETTINGS_SECTION = "options"
 
@@ -105,6 +112,15 @@ def resolve_factory(name: str) -> tuple[Callable, str]:
             "and returns a Controller (docs/api.md)"
         )
     return factory, USER_SETTINGS_SECTION
+
+
+def is_non_causal(controller) -> bool:
+    """Whether ``controller`` (a name or a factory) is given the truth: a name in
+    :data:`NON_CAUSAL_CONTROLLERS`, or a factory whose ``non_causal`` attribute is ``True``
+    (a user's non-causal controller says so on its factory)."""
+    if isinstance(controller, str):
+        return controller in NON_CAUSAL_CONTROLLERS
+    return getattr(controller, "non_causal", False) is True
 
 
 def is_builtin(name: str) -> bool:

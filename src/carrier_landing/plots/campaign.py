@@ -38,12 +38,12 @@ FALLBACK_COLOURS = ("#17BECF", "#BCBD22", "#9467BD", "#E377C2", "#2F4F4F", "#1F3
 BOUND_COLOUR = "#000000"
 BOUND_HATCH = "///"
 # Until the controller registry says which controllers are non-causal, these names are.
-NON_CAUSAL = frozenset({"oracle"})
-
-
 def is_non_causal(controller: str) -> bool:
-    """Whether ``controller`` sees the future (a bound, labelled and drawn apart)."""
-    return controller in NON_CAUSAL
+    """Whether ``controller`` sees the future (a bound, labelled and drawn apart): the
+    registry's non-causal set (:data:`carrier_landing.control.registry.NON_CAUSAL_CONTROLLERS`)."""
+    from carrier_landing.control.registry import is_non_causal as registry_says
+
+    return registry_says(controller)
 
 
 def controller_label(controller: str) -> str:
