@@ -1,0 +1,246 @@
+"""The ``lqr`` baseline against independent answers: the discrete Riccati equation's
+residual, python-control's ``dlqr`` (tests only), the preview feedforward against a batch
+least-squares solution of the same LQ problem over a long horizon, and the deck
+feedforward's sign; then it flies."""
+
+from __future__ import annotations
+
+import math
+
+import control
+import numpy as np
+import pytest
+
+import carrier_landing as cl
+from carrier_landing.aircraft.parameters import ActuatorLimits, get_preset
+from carrier_landing.aircraft.state import U, W
+from carrier_landing.aircraft.trim import trim
+from carrier_landing.config import ControllerConfig, LqrConfig, named_scenario, with_overrides
+from carrier_landing.control.interface import ControllerSetup, Observation, frozen
+from carrier_landing.control.linearize import E_H
+from carrier_landing.control.lqr import Lqr, LqrSpec, design_lqr
+from carrier_landing.control.problem import build_problem, input_violation
+
+DT = 0.02
+
+
+class Lags:
+    elevator_time_constant_s = 0.028
+    elevator_rate_limit_radps = 3.49
+    throttle_time_constant_s = 0.1
+
+
+def _setup(preset_name="paper", actuators=None, spec=None) -> ControllerSetup:
+    preset = get_preset(preset_name)
+    point = trim(preset.params, preset.reference_speed_mps, preset.glide_slope_deg)
+    problem = build_problem(ControllerConfig(), preset, point, ActuatorLimits(), DT)
+    return ControllerSetup("lqr", DT, problem, preset.params, point, ActuatorLimits(),
+                           np.random.default_rng(0), spec, actuators)  # fmt: skip
+
+
+def _design(preset_name="paper", actuators=None, spec=LqrSpec()):
+    s = _setup(preset_name, actuators)
+    return design_lqr(s.aircraft, s.trim, s.problem, DT, spec, actuators)
+
+
+CASES = [("paper", None), ("silver-fox", Lags())]
+
+
+@pytest.mark.parametrize(("name", "lags"), CASES)
+def test_the_gain_solves_the_discrete_riccati_equation(name, lags):
+    d = _design(name, lags)
+    a, b, q, r, n, p = d.a, d.b, d.q, d.r, d.n, d.p
+    gram = r + b.T @ p @ b
+    residual = a.T @ p @ a - p - (a.T @ p @ b + n) @ np.linalg.solve(gram, b.T @ p @ a + n.T) + q
+    assert np.max(np.abs(residual)) < 1e-8 * np.max(np.abs(p))
+    np.testing.assert_allclose(p, p.T, atol=1e-9 * np.max(np.abs(p)))
+    assert np.all(np.linalg.eigvalsh((p + p.T) / 2) > 0)
+    assert d.spectral_radius < 1.0
+
+
+@pytest.mark.parametrize(("name", "lags"), CASES)
+def test_the_gain_matches_python_control_dlqr(name, lags):
+    d = _design(name, lags)
+    k, s, eigenvalues = control.dlqr(d.a, d.b, d.q, d.r, d.n)
+    np.testing.assert_allclose(d.k, k, rtol=1e-6, atol=1e-9 * np.max(np.abs(k)))
+    np.testing.assert_allclose(d.p, s, rtol=1e-6, atol=1e-9 * np.max(np.abs(s)))
+    assert d.spectral_radius == pytest.approx(np.max(np.abs(eigenvalues)), rel=1e-9)
+
+
+def test_the_weights_are_the_nmpc_cost_on_the_linear_outputs():
+    """``X' Q X`` at a state with only a height error, an airspeed error and a pitch rate
+    is ``q_h e^2 + q_V dV^2 + q_q q^2``; the increment cost ``s (v - v_prev)^2`` appears as
+    ``R = r + s`` and ``N = -s`` on the previous command."""
+    setup = _setup()
+    d = _design()
+    p = setup.problem
+    n = d.model.a_d.shape[0]
+    x = np.zeros(d.a.shape[0])
+    x[E_H] = 0.7
+    x[4] = 0.05  # q
+    x[n] = 2.0  # iota
+    cost = x @ d.q @ x
+    expected = p.q_height * 0.49 + (p.q_pitch_rate) * 0.0025 + p.q_height * 0.2**2 * 4.0
+    assert cost == pytest.approx(expected, rel=1e-12)
+    np.testing.assert_allclose(np.diag(d.r), [p.r_delta_e + p.s_delta_e, p.r_delta_t + p.s_delta_t])
+    np.testing.assert_allclose(d.n[n + 1 :], -np.diag([p.s_delta_e, p.s_delta_t]))
+
+
+def test_the_preview_feedforward_is_the_batch_optimum():
+    """The first move of ``min sum_{k<T} (x'Qx + u'Ru + 2x'Nu) + x_T' P x_T`` subject to
+    ``x+ = Ax + Bu + G d_k`` (stacked and solved by least squares, T = 120 steps), for a
+    disturbance sequence over the first 50 steps and nothing after, equals
+    ``-K x0 - sum_j K_j d_j``."""
+    d = _design("silver-fox", Lags())
+    a, b, g, q, r, n, p = d.a, d.b, d.g, d.q, d.r, d.n, d.p
+    nx, nu, horizon = a.shape[0], b.shape[1], 120
+    rng = np.random.default_rng(7)
+    x0 = rng.normal(0, 0.1, nx)
+    disturbance = np.zeros(horizon)
+    disturbance[: d.spec.preview_steps] = rng.normal(0, 0.5, d.spec.preview_steps)
+    # x_k = Phi_k x0 + sum_{i<k} A^{k-1-i} (B u_i + G d_i)
+    phi = [np.eye(nx)]
+    for _ in range(horizon):
+        phi.append(a @ phi[-1])
+    gamma = np.zeros((horizon + 1, nx, horizon * nu))
+    offset = np.zeros((horizon + 1, nx))
+    for k in range(1, horizon + 1):
+        gamma[k] = a @ gamma[k - 1]
+        gamma[k][:, (k - 1) * nu : k * nu] += b
+        offset[k] = a @ offset[k - 1] + g[:, 0] * disturbance[k - 1]
+    h = np.zeros((horizon * nu, horizon * nu))
+    f = np.zeros(horizon * nu)
+    for k in range(horizon + 1):
+        weight = p if k == horizon else q
+        free = phi[k] @ x0 + offset[k]
+        h += gamma[k].T @ weight @ gamma[k]
+        f += gamma[k].T @ weight @ free
+        if k < horizon:
+            sel = np.zeros((nu, horizon * nu))
+            sel[:, k * nu : (k + 1) * nu] = np.eye(nu)
+            h += sel.T @ r @ sel + gamma[k].T @ n @ sel + sel.T @ n.T @ gamma[k]
+            f += sel.T @ n.T @ free
+    u = np.linalg.solve(h, -f)
+    expected = -d.k @ x0 - d.preview.T @ disturbance[: d.spec.preview_steps]
+    np.testing.assert_allclose(u[:nu], expected, rtol=1e-7, atol=1e-10)
+    # The constant-disturbance gain is the sum of the preview gains to infinity.
+    assert d.preview_tail < 0.02
+    np.testing.assert_allclose(d.k_inf, d.preview.sum(axis=0), rtol=0.02)
+
+
+def _observation(setup, deck, last=None, step=0, wind=(0.0, 0.0)):
+    state = setup.trim.state(-500.0, 500.0 * setup.problem.tan_gamma_ref)
+    return Observation(step, step * DT, frozen(state), frozen(deck), float(deck[0]),
+                       wind[0], wind[1],
+                       frozen(setup.trim.control() if last is None else last))  # fmt: skip
+
+
+def test_a_rising_deck_raises_the_commanded_path():
+    """On the slope at trim, a deck predicted to rise (zero now) makes the LQR pitch up
+    (elevator below trim: C_m,de < 0), a sinking one down by as much (linear), and the
+    linear model flown with the commands climbs above the slope before the deck moves."""
+    setup = _setup()
+    ramp = np.linspace(0.0, 0.5, LqrSpec().preview_steps + 1)
+    controls = {}
+    for name, deck in (("flat", 0 * ramp), ("rising", ramp), ("sinking", -ramp)):
+        ctrl = Lqr(setup)
+        controls[name], _ = ctrl.step(_observation(setup, deck))
+    trim_control = setup.trim.control()
+    np.testing.assert_allclose(controls["flat"], trim_control, atol=1e-9)
+    assert controls["rising"][0] < trim_control[0] - 1e-4
+    d = Lqr(setup).design
+    x = np.zeros(d.a.shape[0])
+    x = d.a @ x + d.b @ (controls["rising"] - trim_control)
+    x = d.a @ x + d.b @ (controls["rising"] - trim_control)
+    x = d.a @ x + d.b @ (controls["rising"] - trim_control)
+    assert x[E_H] > 0.0  # h - h_ref with the deck still at zero: above the slope
+    np.testing.assert_allclose(
+        controls["sinking"] - trim_control, trim_control - controls["rising"]
+    )
+
+
+def test_commands_stay_inside_the_hard_limits():
+    """Far off the slope the law asks for more than the actuators can give: the command is
+    projected onto the box and the increment bound (Eqs. 13-14)."""
+    setup = _setup()
+    ctrl = Lqr(setup)
+    last = setup.trim.control()
+    deck = np.zeros(ctrl.horizon + 1)
+    for k, offset in enumerate((40.0, -40.0, 40.0)):
+        obs = _observation(setup, deck + offset, last, step=k)
+        command, _ = ctrl.step(obs)
+        assert input_violation(command, last, setup.problem) == 0.0
+        assert abs(command[0] - last[0]) == pytest.approx(setup.limits.delta_e_step_max)
+        last = command
+
+
+def test_the_controller_state_is_the_design_state():
+    """At trim with a height offset, the controller's state is ``e_h`` alone, and its
+    command is ``trim - K[:, e_h] e_h`` (with a flat deck and no wind)."""
+    setup = _setup()
+    ctrl = Lqr(setup)
+    deck = np.full(ctrl.horizon + 1, -0.3)  # 0.3 m below the slope's deck: 0.3 m high
+    obs = _observation(setup, deck)
+    x = ctrl.state(obs)
+    expected = np.zeros_like(x)
+    expected[E_H] = 0.3
+    np.testing.assert_allclose(x, expected, atol=1e-9)
+    command, _ = ctrl.step(obs)
+    np.testing.assert_allclose(command, setup.trim.control() - ctrl.design.k[:, E_H] * 0.3,
+                               atol=1e-12)  # fmt: skip
+
+
+def test_the_sensed_wind_is_fed_forward_held():
+    """Trimmed in the air mass of a headwind with an updraft (so the air-relative state is
+    the trim's), the LQR's command is ``trim - K_inf (W_h + tan(gamma_ref) W_x)``: nose down
+    against the net updraft; without wind feed-forward, the trim."""
+    setup = _setup()
+    deck = np.zeros(LqrSpec().preview_steps + 1)
+    wind = (-10.0, 1.5)  # a headwind steepens the inertial path: it partly cancels
+    obs = _observation(setup, deck, wind=wind)
+    state, theta = np.array(obs.state), setup.trim.theta_rad
+    state[U] += wind[0] * math.cos(theta) + wind[1] * math.sin(theta)
+    state[W] += wind[0] * math.sin(theta) - wind[1] * math.cos(theta)
+    obs = obs._replace(state=frozen(state))
+    ctrl = Lqr(setup)
+    command, info = ctrl.step(obs)
+    held = wind[1] + setup.problem.tan_gamma_ref * wind[0]
+    trim_control = setup.trim.control()
+    np.testing.assert_allclose(command - trim_control, -ctrl.design.k_inf * held, rtol=1e-7)
+    assert command[0] > trim_control[0]  # nose down
+    assert info["lqr_wind_delta_e_rad"] == pytest.approx(command[0] - trim_control[0], rel=1e-7)
+    quiet = Lqr(setup._replace(settings=LqrSpec(wind_feedforward=False)))
+    np.testing.assert_allclose(quiet.step(obs)[0], trim_control, atol=1e-12)
+
+
+def test_the_actuator_states_follow_the_lags():
+    """With lags in the design model, the controller's own actuator states follow its
+    commands through ``d+ = e^{-dt/T} d + (1 - e^{-dt/T}) v`` (deviations from trim)."""
+    setup = _setup("silver-fox", Lags())
+    ctrl = Lqr(setup)
+    deck = np.full(ctrl.horizon + 1, -0.5)
+    command, _ = ctrl.step(_observation(setup, deck))
+    v = command - setup.trim.control()
+    decay = np.exp(-DT / np.array([0.028, 0.1]))
+    np.testing.assert_allclose(ctrl._lags, (1 - decay) * v, rtol=1e-10)
+    x = ctrl.state(_observation(setup, deck, last=command, step=1))
+    np.testing.assert_allclose(x[5:7], (1 - decay) * v, rtol=1e-10)
+
+
+def test_the_config_section_is_the_spec():
+    """``[controller.lqr]`` has exactly the design's fields, with the same defaults, and
+    ``ControllerConfig`` carries it."""
+    assert tuple(LqrConfig.model_fields) == LqrSpec._fields
+    assert tuple(getattr(LqrConfig(), name) for name in LqrSpec._fields) == LqrSpec()
+    assert isinstance(ControllerConfig().lqr, LqrConfig)
+
+
+@pytest.mark.parametrize("scenario", ["paper", "realistic"])
+def test_lqr_lands_a_short_approach(scenario):
+    short = with_overrides(named_scenario(scenario), {"environment.wind.scale": "light",
+                                                      "initial_x_m": -300.0})  # fmt: skip
+    summary = cl.simulate(short, controller="lqr", seed=1).summary
+    assert summary["status"] == "landed"
+    assert summary["landing_error_m"] < 0.1
+    assert summary["hard_constraint_violation"] == 0.0
+    assert math.isfinite(summary["loads"]["n_z_std_g"])
