@@ -155,7 +155,7 @@ def test_severe_landing_end_to_end_from_the_cli(tmp_path):
 @pytest.mark.parametrize(
     "args, fragment",
     [
-        (["--controller", "mppi"], "mppi"),
+        (["--controller", "ilqr"], "ilqr"),
         (["--wind", "storm"], "storm"),
         (["--num-particles", "1"], "num_particles"),
         (["--horizon", "0"], "horizon"),

@@ -1,14 +1,16 @@
 """Refactors keep results: the built-in controllers fly the pinned runs as before.
 
 ``tests/data/pinned_summaries.json`` was written by ``tools/pin_summaries.py`` on the code
-before the Controller-interface refactor (issue 10). This is a regression snapshot, an
+before the Controller-interface refactor (issue 10) and re-pinned once since, after the CAPF
+speed work of issue 13 changed its trajectories beyond round-off (the statistical check that
+justified it is in ``docs/performance.md``). This is a regression snapshot, an
 extra beside the known-answer tests: it catches a refactor that changes what is flown
 (stream order, a re-typed equation, a moved step), which the known-answer tests need not.
 Floats agree to round-off (1e-9 relative); statuses and counts exactly.
 
-Fields added since the pin (issue 10: ``invalid_controls``, ``saturated_controls`` and
+Fields that a pin may predate (issue 10: ``invalid_controls``, ``saturated_controls`` and
 ``error``) are checked for their values in a nominal run (0, 0, ""); ``loads`` (issue 11)
-is left to its own tests.
+is then left to its own tests. The current pin holds them all and compares them too.
 """
 
 from __future__ import annotations
@@ -45,8 +47,12 @@ def _compare(actual, expected, path=""):
 @pytest.mark.parametrize("controller", CONTROLLERS)
 def test_pinned_summary(controller, wind):
     actual = json.loads(json.dumps(pinned_entry(controller, wind)))
+    expected = EXPECTED[f"{controller}/{wind}"]
     for field, nominal in ADDED.items():
-        assert actual.pop(field) == nominal, field
+        assert actual[field] == nominal, field
+        if field not in expected:
+            actual.pop(field)
     for field in NEW:
-        actual.pop(field)
-    _compare(actual, EXPECTED[f"{controller}/{wind}"], f"{controller}/{wind}")
+        if field not in expected:
+            actual.pop(field)
+    _compare(actual, expected, f"{controller}/{wind}")
