@@ -24,14 +24,16 @@ import sys
 import time
 from pathlib import Path
 
+import pandas as pd
+
 from carrier_landing.campaign.campaign import WIND_NAMES, parse_list, run_campaign
 from carrier_landing.campaign.compare import INTERVALS, REFERENCE
-from carrier_landing.campaign.report import markdown_report, table4
-from carrier_landing.campaign.store import read_campaign
+from carrier_landing.campaign.report import markdown_report, table4, write_report
+from carrier_landing.campaign.store import load_spec, read_campaign
 from carrier_landing.config import load_scenario
 from carrier_landing.config.loading import SCENARIOS
 from carrier_landing.control.registry import CONTROLLER_KINDS, resolve_factory
-from carrier_landing.errors import CarrierLandingError
+from carrier_landing.errors import CarrierLandingError, ConfigError
 from carrier_landing.output import write_text
 
 DEFAULT_WINDS = "light,moderate,severe"
@@ -60,6 +62,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="interval of the paired differences: BCa bootstrap or Student t",
     )
     parser.add_argument(
+        "--merge",
+        default=None,
+        help="comma-separated campaign directories of one seed to report together (flies "
+        "nothing; e.g. the cheap controllers at 100 runs and the slow ones at fewer)",
+    )
+    parser.add_argument(
         "--markdown",
         default=None,
         help="where to write the tables (default: OUT/comparison_tables.md)",
@@ -67,10 +75,36 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return parser.parse_args(argv)  # fmt: skip
 
 
-def comparison_markdown(directory: str | Path, seed: int, interval: str, command: str) -> str:
+KEY = ["scenario", "controller", "wind", "run"]
+
+
+def merged_runs(directories: list[str], seed: int) -> tuple[pd.DataFrame, dict]:
+    """The runs of several campaign directories flown with ``seed`` (common random numbers
+    across them), refused when a seed differs or a run appears in two of them."""
+    frames, spec = [], {}
+    for directory in directories:
+        spec = load_spec(directory)
+        if int(spec.get("seed", -1)) != seed:
+            raise ConfigError(
+                f"--merge: {directory!r} was flown with seed {spec.get('seed')!r}, not {seed}; "
+                "only campaigns of one seed share their disturbances"
+            )
+        runs = read_campaign(directory)
+        if "scenario" not in runs.columns or runs["scenario"].isna().any():
+            raise ConfigError(f"--merge: {directory!r} has runs without a scenario")
+        frames.append(runs)
+    runs = pd.concat(frames, ignore_index=True)
+    twice = runs.duplicated(KEY, keep=False)
+    if twice.any():
+        first = runs.loc[twice, KEY].iloc[0].tolist()
+        raise ConfigError(f"--merge: run {first} is in more than one directory")
+    return runs, {**spec, "seed": seed, "merged_from": directories}
+
+
+def comparison_markdown(runs: pd.DataFrame, seed: int, interval: str, command: str) -> str:
     """The Markdown tables of a comparison campaign, one per scenario, with how they were
     made (the command and the statistic of the intervals)."""
-    table = table4(read_campaign(directory), seed=seed, interval=interval)
+    table = table4(runs, seed=seed, interval=interval)
     method = "BCa bootstrap" if interval == "bca" else "Student t"
     head = (
         f"Made by `{command}`. Paired differences: controller minus {REFERENCE}, over the "
@@ -79,8 +113,29 @@ def comparison_markdown(directory: str | Path, seed: int, interval: str, command
     return head + markdown_report(table)
 
 
+def _merge(args, command: str) -> int:
+    try:
+        runs, spec = merged_runs(parse_list(args.merge, None, "--merge"), args.seed)
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        report = write_report(out, runs, spec)
+    except CarrierLandingError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    text = comparison_markdown(runs, args.seed, args.interval, command)
+    path = Path(args.markdown) if args.markdown else out / "comparison_tables.md"
+    write_text(text, path)
+    print(text)
+    print(f"wrote {path} (report: {report[-1]})")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    command = "python benchmarks/comparison.py " + " ".join(argv if argv is not None
+                                                           else sys.argv[1:])  # fmt: skip
+    if args.merge:
+        return _merge(args, command.strip())
     try:
         controllers = parse_list(args.controllers, None, "--controllers")
         for name in controllers:
@@ -95,9 +150,9 @@ def main(argv: list[str] | None = None) -> int:
     except CarrierLandingError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    command = "python benchmarks/comparison.py " + " ".join(argv if argv is not None
-                                                           else sys.argv[1:])  # fmt: skip
-    text = comparison_markdown(result.directory, args.seed, args.interval, command.strip())
+    text = comparison_markdown(
+        read_campaign(result.directory), args.seed, args.interval, command.strip()
+    )
     path = Path(args.markdown) if args.markdown else result.directory / "comparison_tables.md"
     write_text(text, path)
     print(text)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import importlib.util
 import re
+import shutil
 from pathlib import Path
 
 import pandas as pd
@@ -76,3 +77,40 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.startswith("error: ") and fragment in err and err.count("\n") == 1
         assert not out.exists()
+
+
+def _short_campaign(tmp_path, name: str, controllers: str, seed: int) -> Path:
+    config = tmp_path / "short.toml"
+    config.write_text("initial_x_m = -200.0\n")
+    out = tmp_path / name
+    argv = ["--controllers", controllers, "--winds", "light", "--runs", "2",
+            "--scenarios", "paper", "--seed", str(seed), "--workers", "0", "--out", str(out),
+            "--config", str(config)]  # fmt: skip
+    assert _module().main(argv) == 0
+    return out
+
+
+def test_merged_campaigns_are_reported_together_and_refused_when_they_do_not_pair(tmp_path, capsys):
+    a = _short_campaign(tmp_path, "a", "capf-improved", 5)
+    b = _short_campaign(tmp_path, "b", "hold-trim", 5)
+    c = _short_campaign(tmp_path, "c", "hold-trim", 6)
+    bench = _module()
+    merged = tmp_path / "merged"
+    argv = ["--merge", f"{a},{b}", "--seed", "5", "--out", str(merged)]
+    assert bench.main(argv) == 0
+    text = (merged / "comparison_tables.md").read_text()
+    assert "| capf-improved | light" in text and "| hold-trim | light" in text
+    assert (merged / "report.html").is_file()
+    runs, _ = bench.merged_runs([str(a), str(b)], 5)
+    assert len(runs) == 4
+    # The same run index of both met the same disturbances: the same seeds.
+    seeds = runs.pivot(index="run", columns="controller", values="seed")
+    assert (seeds["capf-improved"] == seeds["hold-trim"]).all()
+    capsys.readouterr()
+    assert bench.main(["--merge", f"{a},{c}", "--seed", "5", "--out", str(tmp_path / "x")]) == 2
+    assert "seed 6, not 5" in capsys.readouterr().err
+    shutil.copytree(a, tmp_path / "a_copy")  # the same runs under another name
+    argv = ["--merge", f"{a},{tmp_path / 'a_copy'}", "--seed", "5", "--out", str(tmp_path / "y")]
+    assert bench.main(argv) == 2
+    assert "more than one directory" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
