@@ -50,16 +50,9 @@ def bootstrap_mean_interval(
     * one value ``x``: ``(x, nan, nan)`` (one value says nothing about the spread);
     * ``n >= 2`` equal values ``x``: ``(x, x, x)`` (every resample has the mean ``x``).
     """
-    values = np.asarray(values, dtype=float)
-    values = values[np.isfinite(values)]
-    if values.size == 0:
-        return NAN, NAN, NAN
-    mean = float(values.mean())
-    if values.size < 2:
-        return mean, NAN, NAN
-    if np.all(values == values[0]):
-        x = float(values[0])
-        return x, x, x
+    values, degenerate = _finite_or_degenerate(values)
+    if degenerate is not None:
+        return degenerate
     result = bootstrap(
         (values,),
         np.mean,
@@ -69,7 +62,23 @@ def bootstrap_mean_interval(
         method="BCa",
         rng=rng,
     )
-    return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)
+    low, high = result.confidence_interval
+    return float(values.mean()), float(low), float(high)
+
+
+def _finite_or_degenerate(values) -> tuple[np.ndarray, tuple[float, float, float] | None]:
+    """The finite values, and the interval of a degenerate sample (none, one value, all
+    equal) or ``None`` for a sample that needs the real computation."""
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return values, (NAN, NAN, NAN)
+    if values.size < 2:
+        return values, (float(values[0]), NAN, NAN)
+    if np.all(values == values[0]):
+        x = float(values[0])
+        return values, (x, x, x)
+    return values, None
 
 
 def paired_t_interval(values: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
@@ -80,13 +89,10 @@ def paired_t_interval(values: np.ndarray, level: float = 0.95) -> tuple[float, f
     :func:`bootstrap_mean_interval` gives (no value: all ``nan``; one value ``x``:
     ``(x, nan, nan)``; equal values ``x``: ``(x, x, x)``).
     """
-    values = np.asarray(values, dtype=float)
-    values = values[np.isfinite(values)]
-    if values.size == 0:
-        return NAN, NAN, NAN
+    values, degenerate = _finite_or_degenerate(values)
+    if degenerate is not None:
+        return degenerate
     mean = float(values.mean())
-    if values.size < 2:
-        return mean, NAN, NAN
     half = float(student_t.ppf(0.5 + level / 2, values.size - 1)) * float(
         values.std(ddof=1) / np.sqrt(values.size)
     )

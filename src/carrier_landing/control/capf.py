@@ -56,7 +56,7 @@ from carrier_landing.control.capf_types import (
     CapfSettings,
     allocate_workspace,
 )
-from carrier_landing.control.interface import Observation
+from carrier_landing.control.interface import Observation, copy_observation
 from carrier_landing.control.problem import input_violation, project_control
 
 __all__ = [
@@ -224,15 +224,7 @@ class CapfController:
         Returns ``(control, info)``; ``info`` maps :attr:`info_names` to floats.
         """
         start = time.perf_counter()
-        if np.shape(observation.deck_prediction_m) != self._deck.shape:
-            raise ValueError(
-                f"deck_prediction_m must hold horizon + 1 = {self._deck.size} values (now and "
-                f"the next {self.horizon} steps); got shape "
-                f"{np.shape(observation.deck_prediction_m)}"
-            )
-        np.copyto(self._state, observation.state)
-        np.copyto(self._last_control, observation.last_control)
-        np.copyto(self._deck, observation.deck_prediction_m)
+        copy_observation(observation, self._state, self._last_control, self._deck, self.horizon)
         rng = self.rng
         rng.standard_normal(out=self._noise_u)
         if self._use_jitter:

@@ -59,6 +59,20 @@ class Observation(NamedTuple):
     last_control: np.ndarray
 
 
+def copy_observation(observation: Observation, state: np.ndarray, last_control: np.ndarray,
+                     deck: np.ndarray, horizon: int) -> None:  # fmt: skip
+    """Copy the observation's state, last control and deck term into a controller's own
+    arrays, refusing a deck term that does not hold ``horizon + 1`` values."""
+    if np.shape(observation.deck_prediction_m) != deck.shape:
+        raise ValueError(
+            f"deck_prediction_m must hold horizon + 1 = {deck.size} values (now and "
+            f"the next {horizon} steps); got shape {np.shape(observation.deck_prediction_m)}"
+        )
+    np.copyto(state, observation.state)
+    np.copyto(last_control, observation.last_control)
+    np.copyto(deck, observation.deck_prediction_m)
+
+
 def frozen(array: np.ndarray) -> np.ndarray:
     """A read-only float copy of ``array`` (observations share no memory with the loop)."""
     out = np.array(array, dtype=float)

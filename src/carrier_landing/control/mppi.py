@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from carrier_landing.control.capf import PARALLEL_MIN_PARTICLES, adapt_temperature
-from carrier_landing.control.interface import ControllerSetup, Observation
+from carrier_landing.control.interface import ControllerSetup, Observation, copy_observation
 from carrier_landing.control.mppi_kernel import (
     MPPI_INFO_NAMES,
     SMOOTHINGS,
@@ -158,15 +158,7 @@ class MppiController:
         Returns ``(control, info)``; ``info`` maps :attr:`info_names` to floats.
         """
         start = time.perf_counter()
-        if np.shape(observation.deck_prediction_m) != self._deck.shape:
-            raise ValueError(
-                f"deck_prediction_m must hold horizon + 1 = {self._deck.size} values (now and "
-                f"the next {self.horizon} steps); got shape "
-                f"{np.shape(observation.deck_prediction_m)}"
-            )
-        np.copyto(self._state, observation.state)
-        np.copyto(self._last_control, observation.last_control)
-        np.copyto(self._deck, observation.deck_prediction_m)
+        copy_observation(observation, self._state, self._last_control, self._deck, self.horizon)
         self._history[1] = self._last_control  # (u_{k-2}, u_{k-1})
         self.rng.standard_normal(out=self._noise)
         inputs = MppiInputs(
