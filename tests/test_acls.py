@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import carrier_landing as cl
+from carrier_landing.aircraft.model import air_data
 from carrier_landing.aircraft.parameters import ActuatorLimits, get_preset
 from carrier_landing.aircraft.state import THETA, H, Q, U, W, X
 from carrier_landing.aircraft.trim import trim
@@ -26,7 +27,7 @@ from carrier_landing.control.acls_design import (
     with_lead,
 )
 from carrier_landing.control.interface import ControllerSetup, Observation, frozen
-from carrier_landing.control.linearize import E_H, Q_DEV
+from carrier_landing.control.linearize import E_H, Q_DEV, LoopMargins
 from carrier_landing.control.problem import build_problem, input_violation
 from carrier_landing.guidance.glide_slope import glide_slope_height
 
@@ -315,3 +316,59 @@ def test_acls_lands_a_short_approach(scenario):
     assert summary["status"] == "landed"
     assert summary["landing_error_m"] < 0.1
     assert summary["hard_constraint_violation"] == 0.0
+
+
+def _margins(loop, gms, pms):
+    return LoopMargins(loop, min(gms, key=abs), 1.0, min(pms, key=abs), 1.0, 0.5, gms, pms)
+
+
+def test_margins_just_under_the_requirements_are_rejected():
+    """With the 6 dB / 45 deg of the spec required, a loop with a 4 dB (or -4 dB) gain
+    margin, or a 40 deg phase margin, is rejected and named; 6.5 dB / 46 deg pass."""
+    design = _design()
+    spec = design.spec
+    assert (spec.min_gain_margin_db, spec.min_phase_margin_deg) == (6.0, 45.0)
+    ok = _margins("elevator", (6.5, -7.0), (46.0, 70.0))
+    assert check_design(design._replace(margins=(ok,))) == []
+    for bad in (
+        _margins("elevator", (4.0, 12.0), (60.0,)),
+        _margins("elevator", (-4.0, 12.0), (60.0,)),
+        _margins("elevator", (5.9,), (60.0,)),
+        _margins("elevator", (10.0,), (40.0, 60.0)),
+        _margins("elevator", (10.0,), (44.9,)),
+    ):
+        problems = check_design(design._replace(margins=(ok, bad)))
+        assert len(problems) == 1
+        assert "loop broken at the elevator" in problems[0]
+    unstable = design._replace(margins=(ok,), closed_loop_spectral_radius=1.01)
+    assert any("unstable" in p for p in check_design(unstable))
+
+
+def test_the_airspeed_filter_step_response_is_exact():
+    """A 2 m/s airspeed step after the first sample: the filtered airspeed (from the APC's
+    reported error) rises as ``1 - exp(-k dt / T_V)``, the exact first-order lag, not
+    its Euler approximation ``1 - (1 - dt / T_V)^k``."""
+    setup = _setup()
+    ctrl = AclsPid(setup)
+    t_v = ctrl.gains.airspeed_filter_s
+    last = setup.trim.control()
+    deck = np.zeros(2)
+    step = 2.0
+    v_ref = setup.problem.speed_ref_mps
+    seen = []
+    for k in range(40):
+        obs = _observation(setup, np.zeros(5), last, k, deck)
+        if k == 0:
+            v0 = air_data(obs.state, 0.0, 0.0)[0]
+        else:
+            state = np.array(obs.state)
+            scale = (v0 + step) / v0
+            state[U] *= scale
+            state[W] *= scale
+            obs = obs._replace(state=frozen(state))
+            assert air_data(obs.state, 0.0, 0.0)[0] == pytest.approx(v0 + step, rel=1e-12)
+        _, info = ctrl.step(obs)
+        seen.append(info["acls_airspeed_error_mps"] + v_ref)
+    k = np.arange(40)
+    expected = v0 + step * (1.0 - np.exp(-k * DT / t_v))
+    np.testing.assert_allclose(seen, expected, rtol=0, atol=1e-9)

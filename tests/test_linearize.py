@@ -20,6 +20,10 @@ from carrier_landing.aircraft.trim import trim
 from carrier_landing.control.linearize import (
     AIR_RELATIVE_WIND_INPUT,
     E_H,
+    THETA_DEV,
+    U_R,
+    W_R,
+    frequency_response,
     glide_path_model,
     jacobians,
     linearize,
@@ -219,3 +223,73 @@ def test_stability_margins_of_a_known_loop():
     w180 = delayed.phase_crossover_radps
     assert abs(np.angle(loop(w180) * np.exp(-0.5j * w180))) == pytest.approx(math.pi, abs=1e-9)
     assert delayed.gain_margin_db == pytest.approx(-20 * math.log10(abs(loop(w180))), rel=1e-9)
+
+
+def test_frequency_response_of_a_first_order_discrete_system():
+    """``H(z) = b / (z - a)`` by hand at ``z = e^{j omega dt}`` (not its conjugate: the phase
+    lags, ``angle H = -atan2(sin w dt, cos w dt - a)``), and ``C (zI - A)^-1 B + D`` of a
+    two-state, two-output system with a feed-through, evaluated entry by entry."""
+    a, b, dt = 0.8, 0.3, 0.1
+    omega = np.array([0.0, 0.5, 3.0, 20.0, 31.0])
+    got = frequency_response((np.array([[a]]), np.array([[1.0]]), np.array([[b]]),
+                              np.zeros((1, 1))), omega, dt)  # fmt: skip
+    assert got.shape == (omega.size, 1, 1)
+    for w, h in zip(omega, got[:, 0, 0], strict=True):
+        z = complex(math.cos(w * dt), math.sin(w * dt))
+        assert h == pytest.approx(b / (z - a), rel=1e-12)
+        if 0.0 < w * dt < math.pi:
+            assert h.imag < 0.0  # a low-pass lags
+    am = np.array([[0.5, 0.2], [-0.1, 0.9]])
+    bm = np.array([[1.0], [0.5]])
+    cm = np.array([[1.0, 0.0], [0.3, -2.0]])
+    dm = np.array([[0.1], [0.0]])
+    got = frequency_response((am, bm, cm, dm), np.array([1.7]), dt)
+    z = complex(math.cos(1.7 * dt), math.sin(1.7 * dt))
+    det = (z - 0.5) * (z - 0.9) + 0.02  # det(zI - A)
+    inv = np.array([[z - 0.9, 0.2], [-0.1, z - 0.5]]) / det
+    np.testing.assert_allclose(got[0], cm @ inv @ bm + dm, rtol=1e-12)
+
+
+def test_stability_margin_is_the_smallest_distance_to_minus_one():
+    """``L = 2 e^{-j omega}``: ``|L| = 2`` everywhere, ``|1 + L|^2 = 5 + 4 cos omega``, so the
+    smallest ``|1 + L|`` is 1 (at ``omega = pi``, where the phase crosses -180 deg with
+    ``|L| = 2``: a gain margin of -6.02 dB) and the largest 3."""
+    margins = stability_margins(lambda w: 2.0 * np.exp(-1j * np.asarray(w)), 5.0, points=20000)
+    assert margins.stability_margin == pytest.approx(1.0, abs=1e-4)
+    assert margins.phase_crossover_radps == pytest.approx(math.pi, rel=1e-9)
+    assert margins.gain_margin_db == pytest.approx(-20 * math.log10(2.0), rel=1e-9)
+    assert margins.phase_margin_deg == math.inf  # |L| never crosses 1
+    # A loop far from -1 at every frequency: |1 + L| = |1 + 0.25 / (1 + j w)| >= 1.
+    far = stability_margins(lambda w: 0.25 / (1.0 + 1j * np.asarray(w)), 1e3)
+    assert far.stability_margin == pytest.approx(1.0, abs=1e-3)
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_flight_path_row_is_the_derivative_of_gamma(name):
+    """``c_flight_path . xi`` is the first-order change of ``gamma = theta - alpha`` with
+    ``alpha`` from :func:`air_data` (central differences over ``u_r, w_r, theta``), and the
+    other states do not enter."""
+    preset, point = _trim(name)
+    tan_g = math.tan(-math.radians(preset.glide_slope_deg))
+    model = glide_path_model(preset.params, point, tan_g, DT)
+
+    def gamma(state):
+        return state[THETA] - air_data(state, 0.0, 0.0)[1]
+
+    expected = np.zeros(model.c_flight_path.size)
+    for j, col in ((U_R, U), (W_R, W), (THETA_DEV, THETA)):
+        h = 1e-6 * max(1.0, abs(point.state()[col]))
+        up, down = point.state(), point.state()
+        up[col] += h
+        down[col] -= h
+        expected[j] = (gamma(up) - gamma(down)) / (2 * h)
+    np.testing.assert_allclose(model.c_flight_path, expected, rtol=1e-6, atol=1e-9)
+    assert model.c_flight_path[THETA_DEV] == pytest.approx(1.0)
+    rng = np.random.default_rng(5)
+    xi = rng.normal(0, 1, model.c_flight_path.size) * 1e-4
+    state = point.state()
+    state[U] += xi[U_R]
+    state[W] += xi[W_R]
+    state[THETA] += xi[THETA_DEV]
+    change = gamma(state) - gamma(point.state())
+    assert model.c_flight_path @ xi == pytest.approx(change, rel=1e-3)

@@ -13,13 +13,14 @@ import pytest
 
 import carrier_landing as cl
 from carrier_landing.aircraft.parameters import ActuatorLimits, get_preset
-from carrier_landing.aircraft.state import U, W
+from carrier_landing.aircraft.state import THETA, H, U, W, X
 from carrier_landing.aircraft.trim import trim
 from carrier_landing.config import ControllerConfig, LqrConfig, named_scenario, with_overrides
 from carrier_landing.control.interface import ControllerSetup, Observation, frozen
 from carrier_landing.control.linearize import E_H
 from carrier_landing.control.lqr import Lqr, LqrSpec, design_lqr
 from carrier_landing.control.problem import build_problem, input_violation
+from carrier_landing.guidance.glide_slope import glide_slope_height
 
 DT = 0.02
 
@@ -244,3 +245,111 @@ def test_lqr_lands_a_short_approach(scenario):
     assert summary["landing_error_m"] < 0.1
     assert summary["hard_constraint_violation"] == 0.0
     assert math.isfinite(summary["loads"]["n_z_std_g"])
+
+
+def _sweep(loop, points=20000):
+    """Margins of a python-control loop by a dense numpy sweep of its frequency response
+    (linear interpolation between grid points): phase margins, gain margins (dB) and the
+    smallest ``|1 + L|``."""
+    omega = np.geomspace(1e-3, 0.999 * math.pi / DT, points)
+    response = np.asarray(loop(np.exp(1j * omega * DT))).ravel()
+    pms, gms = [], []
+    mag = np.abs(response) - 1.0
+    for i in np.nonzero(np.diff(np.sign(mag)))[0]:
+        f = mag[i] / (mag[i] - mag[i + 1])
+        value = response[i] + f * (response[i + 1] - response[i])
+        pms.append(math.degrees(np.angle(value)) % 360.0 - 180.0)
+    imag = response.imag
+    for i in np.nonzero(np.diff(np.sign(imag)))[0]:
+        f = imag[i] / (imag[i] - imag[i + 1])
+        value = response[i] + f * (response[i + 1] - response[i])
+        if value.real < 0:
+            gms.append(-20 * math.log10(abs(value)))
+    return np.array(pms), np.array(gms), float(np.min(np.abs(1 + response)))
+
+
+@pytest.mark.parametrize(("name", "lags"), CASES)
+def test_the_published_margins_are_the_loops_python_control_builds(name, lags):
+    """Each channel's loop rebuilt with python-control: the plant ``X+ = A X + B v`` with
+    output ``K X``, the other channel closed by ``v = -K X`` (negative feedback), broken at
+    this channel's input, so ``L = [K (zI - A)^-1 B (I + F K (zI - A)^-1 B)^-1]_cc`` with
+    ``F`` selecting the other channel. Its numpy-swept margins are the ones
+    ``design_report`` publishes; an LQR loop keeps well clear of -1."""
+    setup = _setup(name, lags)
+    ctrl = Lqr(setup)
+    d = ctrl.design
+    report = ctrl.design_report()
+    plant = control.ss(d.a, d.b, d.k, np.zeros((2, 2)), DT)
+    for channel, loop_name in enumerate(("elevator", "throttle")):
+        other = np.zeros((2, 2))
+        other[1 - channel, 1 - channel] = 1.0
+        closed = control.feedback(plant, other, sign=-1)
+        loop = closed[channel, channel]
+        pms, gms, disk = _sweep(loop)
+        mine = {m.loop: m for m in d.margins}[loop_name]
+        np.testing.assert_allclose(np.sort(pms), np.sort(mine.phase_margins_deg), atol=0.01)
+        np.testing.assert_allclose(np.sort(gms), np.sort(mine.gain_margins_db), atol=0.01)
+        assert disk == pytest.approx(mine.stability_margin, abs=1e-3)
+        assert report[f"{loop_name}_stability_margin"] == pytest.approx(disk, abs=1e-3)
+        if pms.size:
+            assert report[f"{loop_name}_phase_margin_deg"] == pytest.approx(
+                pms[np.argmin(np.abs(pms))], abs=0.01
+            )
+            _, pm, _, _, wgc, _ = control.stability_margins(loop, method="frd")
+            assert pm == pytest.approx(mine.phase_margin_deg, abs=0.5)
+            assert wgc == pytest.approx(mine.gain_crossover_radps, rel=0.01)
+        assert disk > 0.3
+
+
+def test_a_trim_off_the_slope_feeds_its_drift_forward():
+    """Trimmed 1 deg shallower than the slope, the aircraft at that trim on the slope
+    (``e_h = 0``, flat deck, still air) leaves it at ``drift = V sin(gamma_1) + cos(gamma_1)
+    V tan(-gamma_0)`` (by hand); the command is ``trim - K_inf drift`` (the held part of
+    ``d`` in the module docstring), pitching down (elevator above trim) to stay on."""
+    preset = get_preset("paper")
+    shallow = trim(preset.params, preset.reference_speed_mps, preset.glide_slope_deg + 1.0)
+    problem = build_problem(ControllerConfig(), preset, shallow, ActuatorLimits(), DT)
+    setup = ControllerSetup("lqr", DT, problem, preset.params, shallow, ActuatorLimits(),
+                            np.random.default_rng(0), None, None)  # fmt: skip
+    ctrl = Lqr(setup)
+    v, g0 = preset.reference_speed_mps, math.radians(preset.glide_slope_deg)
+    g1 = math.radians(preset.glide_slope_deg + 1.0)
+    drift = v * math.sin(g1) + math.cos(g1) * v * math.tan(-g0)
+    assert drift > 0.5  # climbs away from the slope
+    assert ctrl.design.model.drift_mps == pytest.approx(drift, rel=1e-9)
+    deck = np.zeros(ctrl.horizon + 1)
+    obs = _observation(setup, deck)
+    state = np.array(obs.state)
+    assert state[H] == pytest.approx(glide_slope_height(state[X], 0.0, problem), abs=1e-9)
+    assert state[THETA] == shallow.theta_rad
+    np.testing.assert_allclose(ctrl.state(obs), 0.0, atol=1e-9)
+    command, _ = ctrl.step(obs)
+    expected = shallow.control() - ctrl.design.k_inf * drift
+    np.testing.assert_allclose(command, expected, rtol=1e-9, atol=1e-12)
+    assert command[0] > shallow.delta_e + 1e-4  # nose down
+
+
+def test_the_integrator_is_frozen_while_saturated():
+    """Held 300 m below the slope the elevator runs to its increment bound and then its
+    limit, the integral's push in the same direction: the integral of ``e_h`` stays at
+    zero all along; 0.1 m below, unsaturated, one step integrates ``dt e_h``."""
+    setup = _setup()
+    ctrl = Lqr(setup)
+    d = ctrl.design
+    n = d.model.a_d.shape[0]
+    assert d.k[0, n] < 0.0  # -K iota: a negative integral (below the slope) lowers delta_e
+    last = setup.trim.control()
+    deck = np.full(ctrl.horizon + 1, 300.0)  # the slope 300 m above the aircraft
+    saturated = 0
+    for k in range(100):
+        command, info = ctrl.step(_observation(setup, deck, last, step=k))
+        assert input_violation(command, last, setup.problem) == 0.0
+        assert command[0] < last[0] or command[0] == setup.limits.delta_e_min
+        saturated += command[0] == setup.limits.delta_e_min
+        assert info["lqr_integral_ms"] == 0.0
+        last = command
+    assert saturated > 10
+    small = Lqr(setup)
+    command, info = small.step(_observation(setup, deck / 3000.0))
+    assert abs(command[0] - setup.trim.delta_e) < setup.limits.delta_e_step_max
+    assert info["lqr_integral_ms"] == pytest.approx(-DT * 0.1, rel=1e-9)
