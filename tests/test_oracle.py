@@ -121,18 +121,42 @@ def _weights(row, scenario, steps: int, dt: float) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def oracle_flight():
-    """A short realistic oracle run with every preview it was given, by step."""
+    """A short realistic oracle run (sensor noise on) with every preview it was given, by
+    step; ``calls`` holds, by step, what the oracle handed its NMPC: the observation's
+    (measured) state, the wind it rolled the warm-start path out in, and the arguments of
+    each solve."""
     scenario = _scenario("realistic")
     run = build_run(scenario, 2, "oracle")
     given = {}
     preview = run.truth_preview.preview
+    calls = {}
+    oracle, nmpc = run.controller, run.controller._nmpc
+    step, warm_start_path, solve = oracle.step, nmpc.warm_start_path, nmpc.solve
 
     def recorded(path):
         given[run.truth_preview.step] = result = preview(path)
         return result
 
+    def recorded_step(observation):
+        calls[observation.step] = {"measured": np.array(observation.state), "solves": []}
+        return step(observation)
+
+    def recorded_warm_start(state, last_control, wind):
+        calls[run.truth_preview.step]["path_wind"] = np.array(wind, dtype=float)
+        return warm_start_path(state, last_control, wind)
+
+    def recorded_solve(state, last_control, deck_m, wind, shift=True):
+        arguments = [np.array(a, dtype=float) for a in (state, deck_m, wind)]
+        calls[run.truth_preview.step]["solves"].append(arguments)
+        return solve(state, last_control, deck_m, wind, shift=shift)
+
     run.truth_preview.preview = recorded  # the controller holds the same object
-    return scenario, run, fly(run), given
+    oracle.step, nmpc.warm_start_path, nmpc.solve = (
+        recorded_step,
+        recorded_warm_start,
+        recorded_solve,
+    )
+    return scenario, run, fly(run), given, calls
 
 
 def test_the_oracle_is_given_the_deck_and_wind_the_plant_then_meets(oracle_flight):
@@ -142,7 +166,7 @@ def test_the_oracle_is_given_the_deck_and_wind_the_plant_then_meets(oracle_fligh
     over the horizon is 1.7 mm/s at the median step, 14 mm/s at the 95th percentile and
     0.17 m/s at worst (5 m before the landing point); the wind now held over the horizon
     misses by 2.85 m/s at the median, and the preview's mean error is 0.14 % of that."""
-    scenario, run, flown, given = oracle_flight
+    scenario, run, flown, given, _ = oracle_flight
     data = flown.data
     assert flown.summary["status"] == "landed"
     assert run.truth_preview is run.controller._truth
@@ -164,6 +188,52 @@ def test_the_oracle_is_given_the_deck_and_wind_the_plant_then_meets(oracle_fligh
     assert engaged > 50  # the blend of the ACLS schedule was exercised
     assert np.median(errors) < 5e-3 and np.percentile(errors, 95) < 0.05
     assert max(errors) < 0.5 and np.mean(errors) < 0.01 * np.mean(held)
+
+
+def test_the_oracle_hands_its_nmpc_the_true_state_deck_term_and_wind(oracle_flight):
+    """What ``OracleNMPC.step`` passes to the solver, checked against the run's log (the
+    plant's record): the state is the logged true state, not the noisy measured one; the
+    deck is the logged deck heave of steps k .. k+H weighted by the compensation schedule
+    (recomputed here), not the raw heave nor shifted by a step; the wind is the preview's
+    per-stage wind, close to the logged wind of steps k .. k+H and varying over the horizon,
+    not the wind now held. The warm-start path is rolled out in the previous step's wind
+    (passed to the solver) shifted by one step, its last value held and row 0 the true wind
+    now; at the first step the true wind now held."""
+    scenario, run, flown, given, calls = oracle_flight
+    data = flown.data
+    deck, wind, states = data["deck_heave_m"].to_numpy(), _wind(data), _states(data)
+    h = run.controller.horizon
+    checked = [k for k in calls if k + h < len(data)]
+    assert len(checked) > 200 and checked[0] == 0
+    noisy = raw_differs = 0
+    errors, held, spread = [], [], []
+    for k in checked:
+        call = calls[k]
+        assert len(call["solves"]) == 1  # preview_passes = 1
+        state, deck_arg, wind_arg = call["solves"][0]
+        np.testing.assert_array_equal(state, states[k])
+        noisy += bool(np.any(call["measured"] != states[k]))
+        weights = _weights(data.iloc[k], scenario, h, run.dt_s)
+        np.testing.assert_allclose(deck_arg, weights * deck[k : k + h + 1], atol=1e-12)
+        raw_differs += bool(np.max(np.abs(deck_arg - deck[k : k + h + 1])) > 1e-3)
+        np.testing.assert_array_equal(wind_arg, given[k].wind)
+        np.testing.assert_array_equal(wind_arg[0], wind[k])
+        errors.append(np.max(np.abs(wind_arg[1:] - wind[k + 1 : k + h + 1])))
+        held.append(np.max(np.abs(wind[k] - wind[k + 1 : k + h + 1])))
+        spread.append(np.max(np.ptp(wind_arg, axis=0)))
+        path_wind = call["path_wind"]
+        assert path_wind.shape == (h + 1, 2)
+        if k == 0:
+            np.testing.assert_array_equal(path_wind, np.tile(wind[0], (h + 1, 1)))
+        else:
+            previous = calls[k - 1]["solves"][-1][2]
+            np.testing.assert_array_equal(path_wind[0], wind[k])
+            np.testing.assert_array_equal(path_wind[1:-1], previous[2:])
+            np.testing.assert_array_equal(path_wind[-1], previous[-1])
+    assert noisy == len(checked)  # the sensors are noisy at every step
+    assert raw_differs > 100  # the deck term is not the raw heave
+    # the wind varies over the horizon (held, it would miss by far more)
+    assert np.median(spread) > 0.5 and np.median(errors) < 0.01 * np.median(held)
 
 
 def test_querying_the_preview_changes_nothing_of_the_run():
