@@ -11,9 +11,14 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from scipy.stats import norm
 
 from carrier_landing.campaign.compare import compare, paired_differences
-from carrier_landing.campaign.stats import paired_t_interval
+from carrier_landing.campaign.stats import (
+    bootstrap_mean_interval,
+    paired_t_interval,
+    wilson_interval,
+)
 
 # Student (1908) / Cushny & Peebles: extra hours of sleep with two drugs, ten patients
 # (R's ``sleep`` data). ``t.test(extra ~ group, sleep, paired = TRUE)``: mean difference
@@ -198,3 +203,49 @@ def test_a_cells_interval_does_not_move_when_a_controller_is_added():
 def test_an_unknown_interval_is_refused():
     with pytest.raises(ValueError, match="interval must be one of bca, t; got 'normal'"):
         compare(pd.DataFrame([_run("paper", "capf", "light", 0)]), interval="normal")
+
+
+@pytest.mark.parametrize(("level", "z"), [(0.90, 1.6449), (0.99, 2.5758)])
+def test_wilson_interval_at_other_levels_is_the_closed_form(level, z):
+    """The level reaches the interval: the 1927 closed form with the tabulated z (4
+    places, so a relative 1e-4), clearly apart from the 95 % interval."""
+    for k, n in ((0, 12), (3, 17), (81, 263), (40, 40)):
+        got = wilson_interval(k, n, level)
+        assert got == pytest.approx(_wilson(k, n, z), rel=1e-4, abs=1e-6)
+        assert got != pytest.approx(_wilson(k, n), rel=1e-2)  # not the 95 % interval
+
+
+def _bca(values, means, level):
+    """Efron & Tibshirani (1993, ch. 14): z0 = Phi^-1(share of bootstrap means below the
+    sample mean), acceleration from the jackknife means, then the bootstrap means'
+    quantiles at Phi(z0 + (z0 + z_a) / (1 - a (z0 + z_a)))."""
+    n = values.size
+    z0 = norm.ppf(np.mean(means < values.mean()))
+    jack = (values.sum() - values) / (n - 1)
+    d = jack.mean() - jack
+    a = np.sum(d**3) / (6.0 * np.sum(d**2) ** 1.5)
+    za = norm.ppf([(1 - level) / 2, (1 + level) / 2])
+    return np.quantile(means, norm.cdf(z0 + (z0 + za) / (1 - a * (z0 + za))))
+
+
+@pytest.mark.parametrize("level", [0.95, 0.90])
+def test_bootstrap_interval_is_bca_on_a_skewed_sample(level):
+    """30 exponential draws, 20 000 resamples drawn here as ``scipy.stats.bootstrap``
+    draws them (``rng.integers(0, n, (batch, n))``, batches of 1000, the same seed): the
+    interval equals the BCa of those resamples, computed here, and lies far from their
+    percentile interval."""
+    values = np.random.default_rng(4).exponential(1.0, 30)
+    n, resamples = values.size, 20_000
+    draws = np.random.default_rng(11)
+    means = np.concatenate(
+        [values[draws.integers(0, n, (1000, n))].mean(axis=1) for _ in range(resamples // 1000)]
+    )
+    low, high = _bca(values, means, level)
+    p_low, p_high = np.quantile(means, [(1 - level) / 2, (1 + level) / 2])
+    tolerance = 1e-3 * (high - low)
+    assert min(abs(p_low - low), abs(p_high - high)) > 20 * tolerance  # power to tell
+    mean, got_low, got_high = bootstrap_mean_interval(
+        values, np.random.default_rng(11), resamples, level
+    )
+    assert mean == pytest.approx(values.mean(), rel=1e-12)
+    assert (got_low, got_high) == pytest.approx((low, high), abs=tolerance)

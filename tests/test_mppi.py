@@ -328,3 +328,42 @@ def test_the_factory_builds_a_controller_with_the_capf_defaults():
     ctrl = build_run(ScenarioConfig(), 1, "mppi").controller
     check_controller(ctrl, "mppi")
     assert ctrl.settings.num_samples == 50 and ctrl.horizon == 8  # CapfConfig's N and H
+
+
+@pytest.mark.parametrize("gamma", [0.5, 1.0])
+def test_the_control_cost_term_moves_the_weights_of_an_offset_nominal(gamma):
+    """A nominal held off trim at a high temperature: the path costs barely differ on the
+    scale of ``lambda``, so the weights are set by ``gamma (u - u_trim)^T Sigma^-1 eps``
+    (``lambda`` cancels in it). The control and the warm start are the recomputed weighted
+    mean; the same recomputation with the term's sign flipped gives a clearly different
+    control. (The trim-started cases above have ``u - u_trim = 0`` on the first step.)"""
+    std, temperature = 0.03, 1e4
+    cfg = MppiConfig(
+        num_samples=12, horizon=5, sampling_std_delta_e_rad=std, sampling_std_delta_t=std / 2,
+        smoothing="none", control_cost_weight=gamma, temperature=temperature,
+        target_ess_fraction=None,
+    )  # fmt: skip
+    ctrl = _controller(cfg)
+    draws = np.random.default_rng(5)  # the controller's stream: its only draws
+    u0 = TRIM.control()
+    ctrl.reset(u0)
+    offset = np.array([0.02, -0.01])
+    nominal = np.tile(u0 + offset, (5, 1))
+    ctrl.nominal[:] = nominal
+    deck = 0.4 * np.sin(0.3 * np.arange(6))
+    history = np.array([u0, u0])
+    obs = observe(start_state(1.5), deck, u0, WIND)
+    z = draws.standard_normal((12, 5, 2))
+    updated, ess = _expected_iteration(nominal, z, obs, temperature, PROBLEM, cfg, history)
+    flipped, ess_flipped = _expected_iteration(
+        nominal, z, obs, temperature, PROBLEM,
+        cfg.model_copy(update={"control_cost_weight": -gamma}), history,
+    )  # fmt: skip
+    control, info = ctrl.step(obs)
+    np.testing.assert_allclose(control, updated[0], rtol=0, atol=1e-10)
+    assert info["ess"] == pytest.approx(ess, rel=1e-8)
+    np.testing.assert_allclose(ctrl.nominal, np.vstack([updated[1:], updated[-1:]]), atol=1e-10)
+    # The term moves the weights: 1 < ESS < K, and the other sign moves the control by
+    # far more than the tolerance above (a sign error cannot pass).
+    assert 1.5 < ess < 11.0 and 1.5 < ess_flipped < 11.0
+    assert np.max(np.abs(flipped[0] - updated[0])) > 0.1 * std

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from matplotlib.colors import to_rgb
+from scipy.stats import t as student_t
 
 from carrier_landing.campaign.report import COLUMNS, html_report, markdown_report, table4
 from carrier_landing.campaign.tables import difference, number, success
@@ -225,3 +226,36 @@ def test_the_step_time_axis_is_in_ms_with_plain_tick_labels():
     assert "ms" in ax.get_ylabel()
     assert labels and all(re.fullmatch(r"[0-9.]+", s) for s in labels), labels
     assert "0.5" in labels or "1" in labels
+
+
+def _mm(value_m: float, signed: bool = False) -> str:
+    """A length in m as the report shows it: mm at 0.1 mm, a real minus sign."""
+    text = f"{value_m * 1e3:+.1f}" if signed else f"{value_m * 1e3:.1f}"
+    return text.replace("-", "\u2212")
+
+
+def test_one_rows_length_cells_are_the_runs_in_mm_by_hand():
+    """lqr, realistic scenario, severe wind (run 0 crashed): landing error and RMSE over
+    its 11 landings, and the paired differences against capf-improved over the same runs
+    with Student's t interval, all from the runs built here, formatted by hand in mm."""
+    runs = _runs()
+    cell = runs[(runs["scenario"] == "realistic") & (runs["wind"] == "severe")]
+    lqr = cell[(cell["controller"] == "lqr") & (cell["status"] == "landed")].set_index("run")
+    ref = cell[cell["controller"] == "capf-improved"].set_index("run").loc[lqr.index]
+    assert len(lqr) == 11
+    le, rmse = lqr["landing_error_m"].to_numpy(), lqr["rmse_m"].to_numpy()
+    expected = {
+        "Landing error, mm (mean ± sd)": f"{_mm(le.mean())} \u00b1 {_mm(le.std(ddof=1))}",
+        "RMSE, mm (mean)": _mm(rmse.mean()),
+    }
+    for name, column in (("landing error", "landing_error_m"), ("RMSE", "rmse_m")):
+        d = lqr[column].to_numpy() - ref[column].to_numpy()
+        half = student_t.ppf(0.975, d.size - 1) * d.std(ddof=1) / math.sqrt(d.size)
+        ends = f"{_mm(d.mean() - half, True)} to {_mm(d.mean() + half, True)}"
+        expected[f"Δ {name} vs capf-improved, mm (95 % CI)"] = f"{_mm(d.mean(), True)} ({ends})"
+    realistic = _md_tables(markdown_report(table4(runs, seed=1, interval="t")))[1]
+    row = next(r for r in realistic[1:] if r[:2] == ["lqr", "severe"])
+    got = {h: row[realistic[0].index(h)] for h in expected}
+    assert got == expected
+    # The lengths are centimetres, so m, or an sd left in m, would read differently.
+    assert 5 < le.mean() * 1e3 < 500 and 1 < le.std(ddof=1) * 1e3
