@@ -249,3 +249,16 @@ def test_bootstrap_interval_is_bca_on_a_skewed_sample(level):
     )
     assert mean == pytest.approx(values.mean(), rel=1e-12)
     assert (got_low, got_high) == pytest.approx((low, high), abs=tolerance)
+
+
+def test_the_success_interval_follows_the_requested_level():
+    """``compare(level=0.8)`` gives the Wilson interval at 80 % (z = 1.2816), not 95 %."""
+    rows = [{"scenario": "paper", "controller": "capf-improved", "wind": "light", "run": i,
+             "status": "landed" if i < 7 else "crashed", "landing_error_m": 0.01,
+             "rmse_m": 0.02} for i in range(10)]  # fmt: skip
+    table = compare(pd.DataFrame(rows), level=0.8)
+    z, n, p = 1.2815516, 10, 0.7
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    assert table["success_ci_low"].iloc[0] == pytest.approx(centre - half, abs=1e-6)
+    assert table["success_ci_high"].iloc[0] == pytest.approx(centre + half, abs=1e-6)

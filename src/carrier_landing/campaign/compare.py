@@ -70,13 +70,13 @@ def paired_differences(cell: pd.DataFrame, reference: pd.DataFrame, column: str)
     return d[np.isfinite(d)]
 
 
-def _counts(g: pd.DataFrame) -> dict[str, float]:
+def _counts(g: pd.DataFrame, level: float) -> dict[str, float]:
     status = g["status"]
     n, errors = len(g), int((status == Status.ERROR).sum())
     landed = int((status == Status.LANDED).sum())
     wave_offs = int((status == Status.WAVE_OFF).sum())
     crashes = int((status == Status.CRASHED).sum())
-    low, high = wilson_interval(landed, n - errors)
+    low, high = wilson_interval(landed, n - errors, level)
     return {
         "runs": n,
         "errors": errors,
@@ -90,11 +90,11 @@ def _counts(g: pd.DataFrame) -> dict[str, float]:
     }
 
 
-def _descriptive(g: pd.DataFrame) -> dict[str, float]:
+def _descriptive(g: pd.DataFrame, level: float) -> dict[str, float]:
     """The statistics of one cell that need no reference."""
     landed = g[g["status"] == Status.LANDED]
     flown = g[g["status"] != Status.ERROR]
-    out = _counts(g)
+    out = _counts(g, level)
     for name, column in (
         ("landing_error", "landing_error_m"),
         ("rmse", "rmse_m"),
@@ -173,7 +173,7 @@ def compare(
         ref = cells.get((key[0], reference, key[2]))
         row = dict(zip(CELL_KEYS, key, strict=True))
         row["reference"] = reference
-        row.update(_descriptive(g))
+        row.update(_descriptive(g, level))
         if key[1] == reference:
             ref = None
         row.update(_paired(g, ref, key, seed, interval, level))
