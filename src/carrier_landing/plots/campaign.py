@@ -37,7 +37,8 @@ PALETTE: dict[str, str] = {
 FALLBACK_COLOURS = ("#17BECF", "#BCBD22", "#9467BD", "#E377C2", "#2F4F4F", "#1F3A93")
 BOUND_COLOUR = "#000000"
 BOUND_HATCH = "///"
-# Until the controller registry says which controllers are non-causal, these names are.
+
+
 def is_non_causal(controller: str) -> bool:
     """Whether ``controller`` sees the future (a bound, labelled and drawn apart): the
     registry's non-causal set (:data:`carrier_landing.control.registry.NON_CAUSAL_CONTROLLERS`)."""
