@@ -98,7 +98,17 @@ def merged_runs(directories: list[str], seed: int) -> tuple[pd.DataFrame, dict]:
     if twice.any():
         first = runs.loc[twice, KEY].iloc[0].tolist()
         raise ConfigError(f"--merge: run {first} is in more than one directory")
-    return runs, {**spec, "seed": seed, "merged_from": directories}
+    counts = runs.groupby(["scenario", "controller", "wind"]).size()
+    low, high = int(counts.min()), int(counts.max())
+    merged = {
+        **spec,
+        "seed": seed,
+        "controllers": list(dict.fromkeys(runs["controller"])),
+        "winds": list(dict.fromkeys(runs["wind"])),
+        "runs": str(low) if low == high else f"{low}-{high}",
+        "merged_from": directories,
+    }
+    return runs, merged
 
 
 def comparison_markdown(runs: pd.DataFrame, seed: int, interval: str, command: str) -> str:

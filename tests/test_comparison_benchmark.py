@@ -101,8 +101,10 @@ def test_merged_campaigns_are_reported_together_and_refused_when_they_do_not_pai
     text = (merged / "comparison_tables.md").read_text()
     assert "| capf-improved | light" in text and "| hold-trim | light" in text
     assert (merged / "report.html").is_file()
-    runs, _ = bench.merged_runs([str(a), str(b)], 5)
+    runs, spec = bench.merged_runs([str(a), str(b)], 5)
     assert len(runs) == 4
+    assert spec["controllers"] == ["capf-improved", "hold-trim"] and spec["runs"] == "2"
+    assert "Controllers capf-improved, hold-trim;" in (merged / "report.html").read_text()
     # The same run index of both met the same disturbances: the same seeds.
     seeds = runs.pivot(index="run", columns="controller", values="seed")
     assert (seeds["capf-improved"] == seeds["hold-trim"]).all()
