@@ -123,6 +123,16 @@ def comparison_markdown(runs: pd.DataFrame, seed: int, interval: str, command: s
     return head + markdown_report(table)
 
 
+def _write_tables(runs: pd.DataFrame, args, command: str, directory: Path) -> Path:
+    """Print the comparison tables and write them to ``--markdown`` (default: into the
+    campaign directory); returns where."""
+    text = comparison_markdown(runs, args.seed, args.interval, command)
+    path = Path(args.markdown) if args.markdown else directory / "comparison_tables.md"
+    write_text(text, path)
+    print(text)
+    return path
+
+
 def _merge(args, command: str) -> int:
     try:
         runs, spec = merged_runs(parse_list(args.merge, None, "--merge"), args.seed)
@@ -132,10 +142,7 @@ def _merge(args, command: str) -> int:
     except CarrierLandingError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    text = comparison_markdown(runs, args.seed, args.interval, command)
-    path = Path(args.markdown) if args.markdown else out / "comparison_tables.md"
-    write_text(text, path)
-    print(text)
+    path = _write_tables(runs, args, command, out)
     print(f"wrote {path} (report: {report[-1]})")
     return 0
 
@@ -160,12 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     except CarrierLandingError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    text = comparison_markdown(
-        read_campaign(result.directory), args.seed, args.interval, command.strip()
-    )
-    path = Path(args.markdown) if args.markdown else result.directory / "comparison_tables.md"
-    write_text(text, path)
-    print(text)
+    path = _write_tables(read_campaign(result.directory), args, command.strip(), result.directory)
     print(f"wrote {path} ({time.perf_counter() - start:.0f} s; report: {result.report[-1]})")
     return 1 if result.errors else 0
 

@@ -30,6 +30,7 @@ from carrier_landing.control.interface import ControllerSetup, Observation, froz
 from carrier_landing.control.linearize import E_H, Q_DEV, LoopMargins
 from carrier_landing.control.problem import build_problem, input_violation
 from carrier_landing.guidance.glide_slope import glide_slope_height
+from loop_sweep import sweep_margins
 
 DT = 0.02
 
@@ -110,26 +111,6 @@ def _loops(design):
     return loops
 
 
-def _sweep(loop, points=20000):
-    """Margins of a python-control loop by a dense numpy sweep of its frequency response
-    (linear interpolation between grid points): all phase margins and gain margins (dB)."""
-    omega = np.geomspace(1e-3, 0.999 * math.pi / DT, points)
-    response = np.asarray(loop(np.exp(1j * omega * DT))).ravel()
-    pms, gms = [], []
-    mag = np.abs(response) - 1.0
-    for i in np.nonzero(np.diff(np.sign(mag)))[0]:
-        f = mag[i] / (mag[i] - mag[i + 1])
-        value = response[i] + f * (response[i + 1] - response[i])
-        pms.append(math.degrees(np.angle(value)) % 360.0 - 180.0)
-    imag = response.imag
-    for i in np.nonzero(np.diff(np.sign(imag)))[0]:
-        f = imag[i] / (imag[i] - imag[i + 1])
-        value = response[i] + f * (response[i + 1] - response[i])
-        if value.real < 0:
-            gms.append(-20 * math.log10(abs(value)))
-    return np.array(pms), np.array(gms), float(np.min(np.abs(1 + response)))
-
-
 @pytest.mark.parametrize(("name", "lags"), CASES)
 def test_the_loops_have_the_designed_margins(name, lags):
     """The loops python-control assembles, swept by numpy: the margins the design reports,
@@ -143,7 +124,7 @@ def test_the_loops_have_the_designed_margins(name, lags):
     loops = _loops(design)
     for loop_name, loop in loops.items():
         mine = reported[loop_name]
-        pms, gms, disk = _sweep(loop)
+        pms, gms, disk = sweep_margins(loop, DT)
         np.testing.assert_allclose(np.sort(pms), np.sort(mine.phase_margins_deg), atol=0.01)
         np.testing.assert_allclose(np.sort(gms), np.sort(mine.gain_margins_db), atol=0.01)
         assert disk == pytest.approx(mine.stability_margin, abs=1e-3)

@@ -21,6 +21,7 @@ from carrier_landing.control.linearize import E_H
 from carrier_landing.control.lqr import Lqr, LqrSpec, design_lqr
 from carrier_landing.control.problem import build_problem, input_violation
 from carrier_landing.guidance.glide_slope import glide_slope_height
+from loop_sweep import sweep_margins
 
 DT = 0.02
 
@@ -247,27 +248,6 @@ def test_lqr_lands_a_short_approach(scenario):
     assert math.isfinite(summary["loads"]["n_z_std_g"])
 
 
-def _sweep(loop, points=20000):
-    """Margins of a python-control loop by a dense numpy sweep of its frequency response
-    (linear interpolation between grid points): phase margins, gain margins (dB) and the
-    smallest ``|1 + L|``."""
-    omega = np.geomspace(1e-3, 0.999 * math.pi / DT, points)
-    response = np.asarray(loop(np.exp(1j * omega * DT))).ravel()
-    pms, gms = [], []
-    mag = np.abs(response) - 1.0
-    for i in np.nonzero(np.diff(np.sign(mag)))[0]:
-        f = mag[i] / (mag[i] - mag[i + 1])
-        value = response[i] + f * (response[i + 1] - response[i])
-        pms.append(math.degrees(np.angle(value)) % 360.0 - 180.0)
-    imag = response.imag
-    for i in np.nonzero(np.diff(np.sign(imag)))[0]:
-        f = imag[i] / (imag[i] - imag[i + 1])
-        value = response[i] + f * (response[i + 1] - response[i])
-        if value.real < 0:
-            gms.append(-20 * math.log10(abs(value)))
-    return np.array(pms), np.array(gms), float(np.min(np.abs(1 + response)))
-
-
 @pytest.mark.parametrize(("name", "lags"), CASES)
 def test_the_published_margins_are_the_loops_python_control_builds(name, lags):
     """Each channel's loop rebuilt with python-control: the plant ``X+ = A X + B v`` with
@@ -285,7 +265,7 @@ def test_the_published_margins_are_the_loops_python_control_builds(name, lags):
         other[1 - channel, 1 - channel] = 1.0
         closed = control.feedback(plant, other, sign=-1)
         loop = closed[channel, channel]
-        pms, gms, disk = _sweep(loop)
+        pms, gms, disk = sweep_margins(loop, DT)
         mine = {m.loop: m for m in d.margins}[loop_name]
         np.testing.assert_allclose(np.sort(pms), np.sort(mine.phase_margins_deg), atol=0.01)
         np.testing.assert_allclose(np.sort(gms), np.sort(mine.gain_margins_db), atol=0.01)
