@@ -17,6 +17,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
+from carrier_landing.control.registry import is_non_causal  # the report's bound label
 from carrier_landing.environment.wind import WIND_SCALE_NAMES
 from carrier_landing.plots._axes import new_axes
 
@@ -37,14 +38,6 @@ PALETTE: dict[str, str] = {
 FALLBACK_COLOURS = ("#17BECF", "#BCBD22", "#9467BD", "#E377C2", "#2F4F4F", "#1F3A93")
 BOUND_COLOUR = "#000000"
 BOUND_HATCH = "///"
-
-
-def is_non_causal(controller: str) -> bool:
-    """Whether ``controller`` sees the future (a bound, labelled and drawn apart): the
-    registry's non-causal set (:data:`carrier_landing.control.registry.NON_CAUSAL_CONTROLLERS`)."""
-    from carrier_landing.control.registry import is_non_causal as registry_says
-
-    return registry_says(controller)
 
 
 def controller_label(controller: str) -> str:
