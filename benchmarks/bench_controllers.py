@@ -16,8 +16,14 @@ import argparse
 from carrier_landing.config import ScenarioConfig, with_overrides
 from carrier_landing.simulation.loop import simulate
 
-CONTROLLERS = ("capf-improved", "capf", "nmpc-rti", "nmpc-ipopt")
-KEYS = {"capf-improved": "capf_improved", "capf": "capf", "nmpc-rti": "nmpc", "nmpc-ipopt": "nmpc"}
+CONTROLLERS = ("capf-improved", "capf", "mppi", "nmpc-rti", "nmpc-ipopt")
+KEYS = {
+    "capf-improved": "capf_improved",
+    "capf": "capf",
+    "mppi": "mppi",
+    "nmpc-rti": "nmpc",
+    "nmpc-ipopt": "nmpc",
+}
 
 
 def main() -> None:

@@ -130,9 +130,11 @@ def test_the_loops_have_the_designed_margins(name, lags):
         assert disk == pytest.approx(mine.stability_margin, abs=1e-3)
         assert np.all(np.abs(gms) >= spec.min_gain_margin_db)
         assert np.all(pms >= spec.min_phase_margin_deg)
-        _, pm, _, _, wgc, _ = control.stability_margins(loop, method="frd")
-        assert pm == pytest.approx(mine.phase_margin_deg, abs=0.5)  # its interpolation's
-        assert wgc == pytest.approx(mine.gain_crossover_radps, rel=0.01)  # accuracy
+        # On a dense grid of its own (its default grid's interpolation was 0.7 deg off).
+        response = control.frd(loop, np.logspace(-3, np.log10(np.pi / DT), 20_000))
+        _, pm, _, _, wgc, _ = control.stability_margins(response)
+        assert pm == pytest.approx(mine.phase_margin_deg, abs=0.05)
+        assert wgc == pytest.approx(mine.gain_crossover_radps, rel=1e-3)
     # What was asked for, where it was asked (the loop-at-a-time breaks, all else closed).
     assert reported["elevator"].gain_crossover_radps == pytest.approx(
         spec.flight_path_crossover_radps, rel=1e-6

@@ -37,7 +37,10 @@ def test_serial_and_parallel_forward_stages_give_the_same_numbers(improved):
     info_s.pop("solve_time_s"), info_p.pop("solve_time_s")
     assert info_s == info_p
     for name, array in serial.workspace._asdict().items():
-        np.testing.assert_array_equal(array, getattr(parallel.workspace, name), err_msg=name)
+        other = getattr(parallel.workspace, name)
+        if name == "lanes":  # the SIMD padding columns copy a chunk's first particle
+            array, other = array[:, :150], other[:, :150]
+        np.testing.assert_array_equal(array, other, err_msg=name)
 
 
 def test_building_the_controller_draws_nothing_from_its_stream():

@@ -11,6 +11,8 @@ import numpy as np
 from numba import njit
 from numba.extending import register_jitable
 
+from carrier_landing import vecmath as vm
+
 
 @register_jitable
 def normalize_log_weights(log_weights, out):
@@ -74,14 +76,13 @@ def multinomial_resample(weights, sorted_uniforms, out):
         out[j] = i
 
 
-@register_jitable
+@register_jitable(**vm.INLINE_OPTIONS)
 def softplus_barrier(s, alpha, beta):
     """The paper's Eq. (33), ``phi(s) = ln(1 + exp(beta s)) / alpha``, overflow-safe.
 
     Near zero for ``s << 0`` (feasible), about ``(beta / alpha) s`` when violated.
     """
-    z = beta * s
-    return (max(z, 0.0) + math.log1p(math.exp(-abs(z)))) / alpha
+    return vm.softplus(beta * s) / alpha
 
 
 @njit(cache=True)

@@ -14,11 +14,12 @@ from numba import njit
 from numba.extending import register_jitable
 
 from carrier_landing.aircraft.model import longitudinal_derivatives
+from carrier_landing.vecmath import INLINE_OPTIONS
 
 DEFAULT_SUBSTEPS = 2
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def _shifted(s, k, a):
     """The 6-tuple ``s + a * k`` (no heap allocation inside kernels)."""
     return (
@@ -31,7 +32,7 @@ def _shifted(s, k, a):
     )
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def rk4_tuple(state, control, wind_x, wind_h, params, dt, substeps):
     """Advance a state tuple by ``dt`` with ``substeps`` RK4 steps; returns a 6-tuple."""
     h = dt / substeps

@@ -1,10 +1,12 @@
 """The longitudinal UAV model, paper Eq. (1), written once.
 
 This module holds the only copy of the equations of motion. The functions are plain
-scalar NumPy code decorated with :func:`numba.extending.register_jitable`: called from
-Python they run as ordinary Python (so CasADi can evaluate them on ``SX`` symbols, see
+scalar code decorated with :func:`numba.extending.register_jitable`: called from Python
+they run as ordinary Python on NumPy (so CasADi can evaluate them on ``SX`` symbols, see
 :func:`carrier_landing.control` baselines and ``tests/test_model_parity.py``), and called
-from an ``@njit`` kernel Numba compiles them inline.
+from an ``@njit`` kernel Numba compiles them inline. The transcendental functions come
+from :mod:`carrier_landing.vecmath`: NumPy's in Python, branch-free polynomials of stated
+accuracy in a kernel, so that loops over particles vectorise.
 
 Equations (Beard & McLain 2012, Ch. 4-5, reduced to the longitudinal plane; the paper's
 Eq. 1 is this model):
@@ -34,6 +36,7 @@ from __future__ import annotations
 import numpy as np
 from numba.extending import register_jitable
 
+from carrier_landing import vecmath as vm
 from carrier_landing.aircraft.state import DELTA_E, DELTA_T, THETA, Q, U, W
 
 # Added under the square root of the airspeed so that V_a never vanishes (keeps the
@@ -52,7 +55,7 @@ def body_to_inertial(u, w, cos_theta, sin_theta):
 def inertial_velocity(state):
     """``(x_dot, h_dot)`` of a state (the kinematics of Eq. 1, written once)."""
     theta = state[THETA]
-    return body_to_inertial(state[U], state[W], np.cos(theta), np.sin(theta))
+    return body_to_inertial(state[U], state[W], vm.cos(theta), vm.sin(theta))
 
 
 @register_jitable(inline="always")
@@ -68,15 +71,15 @@ def air_data(state, wind_x, wind_h):
         ``(airspeed_mps, alpha_rad, u_rel_mps, w_rel_mps)``.
     """
     theta = state[THETA]
-    cos_t = np.cos(theta)
-    sin_t = np.sin(theta)
+    cos_t = vm.cos(theta)
+    sin_t = vm.sin(theta)
     # Wind in body axes (x forward, z towards the belly).
     u_wind = wind_x * cos_t + wind_h * sin_t
     w_wind = wind_x * sin_t - wind_h * cos_t
     u_rel = state[U] - u_wind
     w_rel = state[W] - w_wind
     airspeed = np.sqrt(u_rel * u_rel + w_rel * w_rel + _AIRSPEED_FLOOR_SQ)
-    alpha = np.arctan2(w_rel, u_rel)
+    alpha = vm.atan2(w_rel, u_rel)
     return airspeed, alpha, u_rel, w_rel
 
 
@@ -93,8 +96,8 @@ def stall_blend(alpha, params):
     """
     m = params.stall_sharpness
     a0 = params.stall_alpha_rad
-    e1 = np.exp(-m * (alpha - a0))
-    e2 = np.exp(2.0 * m * a0) / e1
+    e1 = vm.exp(-m * (alpha - a0))
+    e2 = vm.exp(2.0 * m * a0) / e1
     p = 1.0 / (1.0 + e1)
     n = 1.0 / (1.0 + e2)
     return 1.0 - (1.0 - p) * (1.0 - n)
@@ -121,9 +124,11 @@ def _aerodynamics(state, wind_x, wind_h, q, delta_t, p):
     """The aerodynamic and propulsive terms of Eq. (1) shared by the derivatives and the
     load factor (one copy of the force model)."""
     airspeed, alpha, u_rel, w_rel = air_data(state, wind_x, wind_h)
-    # alpha = atan2(w_rel, u_rel), so its cosine and sine are the velocity ratios.
-    cos_a = u_rel / airspeed
-    sin_a = w_rel / airspeed
+    # alpha = atan2(w_rel, u_rel), so its cosine and sine are the velocity ratios (one
+    # division for the three quotients by V_a: divisions are the slowest SIMD operation).
+    inv_airspeed = 1.0 / airspeed
+    cos_a = u_rel * inv_airspeed
+    sin_a = w_rel * inv_airspeed
     cl, cd = lift_drag_coefficients(alpha, sin_a, cos_a, p)
     # Body-axis force coefficients (Beard & McLain Eq. 4.25).
     cx = -cd * cos_a + cl * sin_a
@@ -133,7 +138,7 @@ def _aerodynamics(state, wind_x, wind_h, q, delta_t, p):
     cz_q = -p.cd_q * sin_a - p.cl_q * cos_a
     cz_de = -p.cd_de * sin_a - p.cl_de * cos_a
 
-    rate_term = p.chord_m * q / (2.0 * airspeed)
+    rate_term = 0.5 * p.chord_m * q * inv_airspeed
     force_scale = 0.5 * p.air_density_kgpm3 * airspeed * airspeed * p.wing_area_m2 / p.mass_kg
     prop_scale = 0.5 * p.air_density_kgpm3 * p.prop_area_m2 * p.prop_coefficient / p.mass_kg
     motor_speed = p.motor_constant_mps * delta_t
@@ -183,8 +188,8 @@ def longitudinal_derivatives(state, control, wind_x, wind_h, params):
     alpha, airspeed, rate_term, force_scale, prop_scale, motor_speed, moment_scale = aero[:7]
     cx, cx_q, cx_de, cz, cz_q, cz_de = aero[7:]
 
-    cos_t = np.cos(theta)
-    sin_t = np.sin(theta)
+    cos_t = vm.cos(theta)
+    sin_t = vm.sin(theta)
     x_dot, h_dot = body_to_inertial(u, w, cos_t, sin_t)
     u_dot = (
         -q * w

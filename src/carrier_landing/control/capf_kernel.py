@@ -5,14 +5,15 @@ The virtual estimation problem and the readings of the paper chosen here are sta
 :func:`capf_kernel`, for ``N`` particles over the horizon ``t = k .. k+H``:
 
 1. every particle starts at the measured state with the last applied control ``u_{k-1}``;
-2. *forward stage* ``t -> t+1`` (``_particle_body``, the same body on one core or
-   on all): the parent's state is jittered, ``x~_t = x_t + eps`` (Eq. 9); a move is drawn
-   at ``t < H_c`` (i.i.d. around trim, or ``u_{t-1} + N(0, sigma^2)``, Eqs. 30-32) and, with
-   hard inputs, projected onto the box-and-increment set (Eq. 36); after the last move the
-   control is held; ``x_{t+1} = RK4(x~_t, u_t)`` and the log-weight gains
-   ``-J_t / lambda - sum phi(g)^2 / (2 sigma_eta^2)`` (stage cost, Eqs. 33-35), the step
-   and its cost computed by :func:`~carrier_landing.control.rollout.stage_transition`,
-   the one horizon step that MPPI's rollouts use too;
+2. *forward stage* ``t -> t+1`` (:mod:`.capf_stage`; vectorised across particles by
+   default, the same arithmetic per particle on every path): the parent's state is
+   jittered, ``x~_t = x_t + eps`` (Eq. 9); a move is drawn at ``t < H_c`` (i.i.d. around
+   trim, or ``u_{t-1} + N(0, sigma^2)``, Eqs. 30-32) and, with hard inputs, projected onto
+   the box-and-increment set (Eq. 36); after the last move the control is held;
+   ``x_{t+1} = RK4(x~_t, u_t)`` and the log-weight gains
+   ``-J_t / lambda - sum phi(g)^2 / (2 sigma_eta^2)`` (stage cost, Eqs. 33-35), the step and
+   its cost those of :func:`~carrier_landing.control.rollout.stage_transition`, the one
+   horizon step that MPPI's rollouts use too;
 3. the weights are normalised and resampled (systematic or multinomial) when the effective
    sample size falls below ``resample_threshold * N`` (never after the last stage), except
    where nothing random is left to draw (:func:`resampling_can_help`): after the last move
@@ -31,19 +32,20 @@ sets ``fallback``. Everything the kernel touches is passed in (:mod:`.capf_types
 ``CapfSettings``, the ``CapfInputs`` of the solve and the preallocated ``CapfWorkspace``;
 it allocates nothing but the sorted uniforms of multinomial resampling.
 
-Speed (``docs/performance.md``): compiled with :data:`FASTMATH` (LLVM fast-math without
-``nnan`` / ``ninf``, so the ``isfinite`` checks still hold); the model is inlined into RK4.
+Speed (``docs/performance.md``): compiled with :data:`~.capf_stage.FASTMATH` (LLVM
+fast-math without ``nnan`` / ``ninf``, so the ``isfinite`` checks still hold); the forward
+stage runs as SIMD loops over the particles with :mod:`carrier_landing.vecmath`'s maths.
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 from numba.extending import register_jitable
 
+from carrier_landing.control.capf_stage import FASTMATH, StageScales, forward_stage
 from carrier_landing.control.capf_types import (
     INFO,
     INPUTS_HARD,
@@ -53,23 +55,12 @@ from carrier_landing.control.capf_types import (
     SMOOTHER_GENEALOGY,
 )
 from carrier_landing.control.problem import project_control, state_margins
-from carrier_landing.control.rollout import stage_transition
 from carrier_landing.smc import (
     effective_sample_size,
     multinomial_resample,
     normalize_log_weights,
     systematic_resample,
 )
-
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
-
-
-class _Scales(NamedTuple):
-    """Constants of one solve shared by every particle."""
-
-    inv_temperature: float
-    inv_two_sigma2: float
-    use_jitter: bool
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -91,18 +82,14 @@ def capf_kernel(settings, problem, aircraft, inputs, workspace):
     for d in range(6):
         if inputs.jitter[d] > 0.0:
             use_jitter = True
-    scales = _Scales(
+    scales = StageScales(
         1.0 / inputs.temperature, 0.5 / (s.barrier_sigma * s.barrier_sigma), use_jitter
     )
     _start_particles(s, inputs, ws)
     ess_min = float(n)
     num_resamples = 0
     for t in range(s.horizon):
-        if s.parallel:
-            _forward_stage_parallel(s, problem, aircraft, inputs, ws, t, scales)
-        else:
-            for j in range(n):
-                _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
+        forward_stage(s, problem, aircraft, inputs, ws, t, scales)
         log_norm = normalize_log_weights(ws.new_log_weights, ws.scratch)
         if log_norm == -np.inf:
             # Every particle infeasible or non-finite: keep the previous control.
@@ -270,66 +257,6 @@ def _write_diagnostics(s, problem, inputs, ws, ess_min, num_resamples):
     info[INFO.max_state_margin] = worst
     info[INFO.temperature] = inputs.temperature
     info[INFO.fallback] = 0.0
-
-
-def _particle_body(s, problem, aircraft, inputs, ws, t, j, scales):
-    """Move particle ``j`` from horizon step ``t`` to ``t + 1`` and weight it (the one
-    body of the serial and the parallel forward stage). The arrays are taken out of their
-    NamedTuples once, at the top: taking them out at each use slowed this loop by ~25 %."""
-    X, XT, UC, UR = ws.states, ws.jittered_states, ws.controls, ws.raw_controls
-    jitter, wind_x, wind_h = inputs.jitter, inputs.wind_x, inputs.wind_h
-    noise_x, noise_u, deck = inputs.noise_x, inputs.noise_u, inputs.deck_prediction
-    costs, parents, roots, resampled = ws.path_costs, ws.parents, ws.roots, ws.resampled
-    lw, lw_new = ws.log_weights, ws.new_log_weights
-    p = resampled[t, j]
-    pu_e = UC[t, p, 0]
-    pu_t = UC[t, p, 1]
-    if scales.use_jitter:
-        for d in range(6):
-            XT[t + 1, j, d] = X[t, p, d] + jitter[d] * noise_x[t, j, d]
-    else:
-        for d in range(6):
-            XT[t + 1, j, d] = X[t, p, d]
-    if t < s.control_horizon:
-        if s.prior == PRIOR_INCREMENTAL:
-            ue = pu_e + s.sampling_std_e * noise_u[t, j, 0]
-            ut = pu_t + s.sampling_std_t * noise_u[t, j, 1]
-        else:
-            ue = s.prior_mean_e + s.sampling_std_e * noise_u[t, j, 0]
-            ut = s.prior_mean_t + s.sampling_std_t * noise_u[t, j, 1]
-        UR[t + 1, j, 0] = ue
-        UR[t + 1, j, 1] = ut
-        if s.input_constraints == INPUTS_HARD:
-            ue, ut = project_control(ue, ut, pu_e, pu_t, problem)
-    else:
-        ue = pu_e
-        ut = pu_t
-        UR[t + 1, j, 0] = ue
-        UR[t + 1, j, 1] = ut
-    UC[t + 1, j, 0] = ue
-    UC[t + 1, j, 1] = ut
-    control = (ue, ut)
-    nxt, cost, penalty = stage_transition(
-        s, problem, aircraft, XT[t + 1, j], control, (pu_e, pu_t), deck[t + 1], wind_x, wind_h
-    )
-    for d in range(6):
-        X[t + 1, j, d] = nxt[d]
-    costs[t + 1, j] = costs[t, p] + cost
-    parents[t + 1, j] = p
-    roots[t + 1, j] = j if t == 0 else roots[t, p]
-    lw_new[j] = lw[p] - cost * scales.inv_temperature - penalty * scales.inv_two_sigma2
-
-
-# One compiled body for the serial and the parallel loop (same bits). Not inline="always":
-# in the prange loop Numba 0.68 then gave wrong answers (tests/test_capf.py posterior mean,
-# N = 20 000, off by 7 se); in the serial loop only, fast-math rounds the two differently.
-_propagate_particle_call = njit(error_model="numpy", fastmath=FASTMATH)(_particle_body)
-
-
-@njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)
-def _forward_stage_parallel(s, problem, aircraft, inputs, ws, t, scales):
-    for j in prange(s.num_particles):
-        _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)

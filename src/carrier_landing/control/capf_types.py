@@ -26,6 +26,10 @@ PRIOR_INCREMENTAL = 1  # random walk from the parent's move (Eqs. 30-32)
 INPUTS_SOFT = 0  # input limits through the barrier, like the state constraints
 INPUTS_HARD = 1  # every move projected onto the box-and-increment set (Eq. 36)
 
+# Columns of the vectorised stage's ``lanes`` come in blocks of this many (a multiple of the
+# SIMD width: 4 doubles with AVX2, 8 with AVX-512).
+LANE_BLOCK = 8
+
 # The names the configuration uses for the string-valued modes.
 SMOOTHERS = {"genealogy": SMOOTHER_GENEALOGY, "ffbsm": SMOOTHER_FFBSM}
 RESAMPLING = {"systematic": RESAMPLING_SYSTEMATIC, "multinomial": RESAMPLING_MULTINOMIAL}
@@ -72,7 +76,9 @@ class CapfSettings(NamedTuple):
     ``OUTPUT_*``); ``parallel`` propagates the particles on all cores;
     ``held_importance_sampling`` skips the resampling that cannot help (no state jitter,
     after the last move, threshold below 1: the weights are accumulated instead, see
-    :func:`carrier_landing.control.capf_kernel.resampling_can_help`).
+    :func:`carrier_landing.control.capf_kernel.resampling_can_help`); ``vectorised``
+    runs the serial forward stage as SIMD passes over the particles (the same arithmetic
+    per particle; ``False`` runs the particle-by-particle loop).
     """
 
     num_particles: int
@@ -94,6 +100,7 @@ class CapfSettings(NamedTuple):
     barrier_sigma: float
     parallel: bool = False
     held_importance_sampling: bool = True
+    vectorised: bool = True
 
 
 class CapfInputs(NamedTuple):
@@ -152,6 +159,9 @@ class CapfWorkspace(NamedTuple):
         indices: resampling indices, ``(N,)`` int.
         info: the diagnostics, ``(len(INFO_NAMES),)`` (:data:`INFO`).
         control: the control of the solve, ``(2,)``.
+        lanes: the stage being built in the vectorised forward stage, one row per
+            quantity and one column per particle, ``(12, N)`` padded to whole
+            :data:`LANE_BLOCK` blocks.
     """
 
     states: np.ndarray
@@ -171,6 +181,7 @@ class CapfWorkspace(NamedTuple):
     indices: np.ndarray
     info: np.ndarray
     control: np.ndarray
+    lanes: np.ndarray
 
 
 def allocate_workspace(num_particles: int, horizon: int) -> CapfWorkspace:
@@ -194,4 +205,5 @@ def allocate_workspace(num_particles: int, horizon: int) -> CapfWorkspace:
         indices=np.zeros(n, dtype=np.int64),
         info=np.zeros(NUM_INFO),
         control=np.zeros(2),
+        lanes=np.zeros((12, -(-n // LANE_BLOCK) * LANE_BLOCK)),
     )

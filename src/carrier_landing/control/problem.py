@@ -39,9 +39,11 @@ from typing import NamedTuple
 import numpy as np
 from numba.extending import register_jitable
 
+from carrier_landing import vecmath as vm
 from carrier_landing.aircraft.model import air_data, inertial_velocity, load_factor
 from carrier_landing.aircraft.state import DELTA_E, DELTA_T, THETA, H, Q, U, W, X
 from carrier_landing.guidance.glide_slope import glide_slope_height
+from carrier_landing.vecmath import INLINE_OPTIONS
 
 NUM_STATE_MARGINS = 10
 STATE_MARGIN_NAMES = (
@@ -105,15 +107,15 @@ class ProblemParams(NamedTuple):
     n_z_max_g: float = 2.5
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def _tracking_from(state, airspeed, deck_heave_m, problem):
     x_dot, h_dot = inertial_velocity(state)
-    gamma = np.arctan2(h_dot, x_dot)
+    gamma = vm.atan2(h_dot, x_dot)
     e_h = state[H] - glide_slope_height(state[X], deck_heave_m, problem)
     return e_h, airspeed - problem.speed_ref_mps, gamma - problem.gamma_ref_rad
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def _margins_from(state, alpha, problem):
     p = problem
     u = state[U]
@@ -134,7 +136,7 @@ def _margins_from(state, alpha, problem):
     )
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def stage_cost_and_margins(state, control, previous_control, deck_heave_m, wind_x, wind_h, problem):
     """Cost of one horizon step and the normalised state margins (one air-data evaluation).
 
@@ -164,7 +166,7 @@ def stage_cost_and_margins(state, control, previous_control, deck_heave_m, wind_
     return cost, _margins_from(state, alpha, p)
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def load_penalty(state, control, wind_x, wind_h, aircraft, problem):
     """The soft load-factor limit: ``q_load (max(n_z - n_max, 0)^2 + max(n_min - n_z, 0)^2)``
     with ``n_z`` from the model's forces (:func:`~carrier_landing.aircraft.model.load_factor`);
@@ -175,14 +177,14 @@ def load_penalty(state, control, wind_x, wind_h, aircraft, problem):
     return problem.q_load * (over * over + under * under)
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def state_margins(state, wind_x, wind_h, problem):
     """Normalised state-constraint margins (Eqs. 15-21), ``<= 0`` when feasible."""
     _, alpha, _, _ = air_data(state, wind_x, wind_h)
     return _margins_from(state, alpha, problem)
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def input_margins(control, previous_control, problem):
     """Input margins (Eqs. 13-14), ``<= 0`` when feasible, in units of the actuator range."""
     p = problem
@@ -202,7 +204,7 @@ def input_margins(control, previous_control, problem):
     )
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def project_control(delta_e, delta_t, previous_delta_e, previous_delta_t, problem):
     """Euclidean projection onto the box-and-increment set (paper Eq. 36).
 

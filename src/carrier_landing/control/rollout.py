@@ -22,29 +22,68 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba.extending import register_jitable
+from numba import types
+from numba.extending import overload, register_jitable
 
 from carrier_landing.aircraft.integrate import rk4_tuple
 from carrier_landing.control.capf_types import INPUTS_SOFT
 from carrier_landing.control.problem import input_margins, load_penalty, stage_cost_and_margins
 from carrier_landing.smc import softplus_barrier
+from carrier_landing.vecmath import INLINE_OPTIONS
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def barrier_square(g, alpha, beta):
     """``phi(g)^2`` of the softplus barrier (Eq. 33), set to 0 where ``beta g < -8``.
 
     There ``phi^2 < 1.2e-7 / alpha^2`` (a change below 1e-6 in a log-weight with the default
-    ``sigma_eta``): nothing that moves a weight, and skipping it saves an exponential and a
-    logarithm for each of the many margins far from their limits.
+    ``sigma_eta``): nothing that moves a weight. (In a vectorised loop both sides are
+    computed and one selected; in a scalar loop the exponential is skipped.)
     """
-    if beta * g < -8.0:
-        return 0.0
     phi = softplus_barrier(g, alpha, beta)
-    return phi * phi
+    return 0.0 if beta * g < -8.0 else phi * phi
 
 
-@register_jitable
+def barrier_sum(margins, alpha, beta):
+    """``sum phi(g)^2`` over a tuple of margins (:func:`barrier_square` of each)."""
+    return sum(barrier_square(g, alpha, beta) for g in margins)
+
+
+@overload(barrier_sum, jit_options=INLINE_OPTIONS)
+def _barrier_sum_overload(margins, alpha, beta):
+    # Compiled as one written-out sum per tuple length: a loop over a tuple compiles to a
+    # switch on the index, which stops the vectoriser.
+    if not isinstance(margins, types.UniTuple):
+        return None
+    terms = " + ".join(f"square(margins[{i}], alpha, beta)" for i in range(margins.count))
+    namespace = {"square": barrier_square}
+    source = f"def barrier_sum(margins, alpha, beta):\n    return {terms or '0.0'}\n"
+    exec(source, namespace)  # noqa: S102 (generated: one term per margin)
+    return namespace["barrier_sum"]
+
+
+@register_jitable(**INLINE_OPTIONS)
+def stage_cost_penalty(
+    settings, problem, aircraft, state, control, previous_control, deck_heave_m, wind_x, wind_h
+):
+    """The cost and barrier penalty of a horizon step at the state it reached:
+    ``(J_t, sum phi(g)^2)`` (arguments as :func:`stage_transition`, ``state`` = ``x_{t+1}``).
+    """
+    cost, margins = stage_cost_and_margins(
+        state, control, previous_control, deck_heave_m, wind_x, wind_h, problem
+    )
+    if problem.q_load > 0.0:
+        cost += load_penalty(state, control, wind_x, wind_h, aircraft, problem)
+    if not math.isfinite(cost):
+        cost = np.inf
+    alpha, beta = settings.barrier_alpha, settings.barrier_beta
+    penalty = barrier_sum(margins, alpha, beta)
+    if settings.input_constraints == INPUTS_SOFT:
+        penalty += barrier_sum(input_margins(control, previous_control, problem), alpha, beta)
+    return cost, penalty
+
+
+@register_jitable(**INLINE_OPTIONS)
 def stage_transition(
     settings, problem, aircraft, state, control, previous_control, deck_heave_m, wind_x, wind_h
 ):
@@ -63,23 +102,13 @@ def stage_transition(
 
     Returns:
         The state reached (a 6-tuple), the stage cost ``J_t`` at it (``inf`` where not
-        finite) and the barrier penalty ``sum phi(g)^2`` of its margins.
+        finite) and the barrier penalty ``sum phi(g)^2`` of its margins
+        (:func:`stage_cost_penalty`).
     """
     nxt = rk4_tuple(state, control, wind_x, wind_h, aircraft, problem.dt, settings.substeps)
-    cost, margins = stage_cost_and_margins(
-        nxt, control, previous_control, deck_heave_m, wind_x, wind_h, problem
+    cost, penalty = stage_cost_penalty(
+        settings, problem, aircraft, nxt, control, previous_control, deck_heave_m, wind_x, wind_h
     )
-    if problem.q_load > 0.0:
-        cost += load_penalty(nxt, control, wind_x, wind_h, aircraft, problem)
-    if not math.isfinite(cost):
-        cost = np.inf
-    alpha, beta = settings.barrier_alpha, settings.barrier_beta
-    penalty = 0.0
-    for g in margins:
-        penalty += barrier_square(g, alpha, beta)
-    if settings.input_constraints == INPUTS_SOFT:
-        for g in input_margins(control, previous_control, problem):
-            penalty += barrier_square(g, alpha, beta)
     return nxt, cost, penalty
 
 

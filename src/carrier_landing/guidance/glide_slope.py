@@ -13,6 +13,8 @@ from typing import NamedTuple
 
 from numba.extending import register_jitable
 
+from carrier_landing.vecmath import INLINE_OPTIONS
+
 
 class GlideSlope(NamedTuple):
     """The line of Eq. (7): landing point ``x_d`` and ``tan(gamma_ref)`` (``gamma_ref < 0``
@@ -31,7 +33,7 @@ class GlideSlope(NamedTuple):
         return cls(x_land_m, math.tan(-math.radians(glide_slope_deg)))
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def glide_slope_height(x_m, deck_heave_m, slope):
     """Deck-compensated glide slope, paper Eq. (7): ``(x_d - x) tan(gamma) + z_d``.
 

@@ -1,0 +1,238 @@
+"""The forward stage of the CAPF kernel (step 2 of :mod:`.capf_kernel`): every particle
+moved from horizon step ``t`` to ``t + 1`` and weighted.
+
+One particle's stage is :func:`_draw_move` (the parent, the jittered parent state, the move
+drawn and projected, or held), the horizon step of
+:func:`~carrier_landing.control.rollout.stage_transition` (RK4 of the one model, the stage
+cost and the barrier penalty) and :func:`_record_step` (the state, path cost, genealogy and
+log-weight). :func:`forward_stage` runs it in one of three ways, with the same arithmetic
+per particle:
+
+* ``settings.vectorised`` (the default): in passes over ``workspace.lanes``, one row per
+  quantity and one column per particle: the moves (a scalar loop, indexed by parent), each
+  RK4 substep and the cost (loops LLVM compiles to SIMD code, 4 or 8 particles at a time:
+  their maths is :mod:`carrier_landing.vecmath`'s, without a library call or a branch), the
+  bookkeeping (scalar); with ``settings.parallel`` in chunks of :data:`_CHUNK` particles on
+  all cores;
+* otherwise particle by particle (the reference path), on one core or all.
+
+``tests/test_capf_vector.py`` checks that the paths agree to round-off and
+``tests/test_capf_controller.py`` that serial and parallel agree to the last bit.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit, prange
+from numba.extending import register_jitable
+
+from carrier_landing.aircraft.integrate import rk4_tuple
+from carrier_landing.control.capf_types import INPUTS_HARD, LANE_BLOCK, PRIOR_INCREMENTAL
+from carrier_landing.control.problem import project_control
+from carrier_landing.control.rollout import stage_cost_penalty, stage_transition
+from carrier_landing.vecmath import INLINE_OPTIONS
+
+# The kernels' fast-math flags: LLVM fast-math without ``nnan`` / ``ninf``, so that the
+# ``isfinite`` checks and the fallback still work.
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+
+class StageScales(NamedTuple):
+    """Constants of one solve shared by every particle."""
+
+    inv_temperature: float
+    inv_two_sigma2: float
+    use_jitter: bool
+
+
+@register_jitable
+def forward_stage(s, problem, aircraft, inputs, ws, t, scales):
+    """Move and weight every particle from horizon step ``t`` to ``t + 1`` (module
+    docstring: vectorised or particle by particle, serial or parallel)."""
+    n = s.num_particles
+    if s.parallel and s.vectorised:
+        _forward_stage_vector_parallel(s, problem, aircraft, inputs, ws, t, scales)
+    elif s.parallel:
+        _forward_stage_parallel(s, problem, aircraft, inputs, ws, t, scales)
+    elif s.vectorised:
+        _forward_stage_vector(s, problem, aircraft, inputs, ws, t, scales, 0, n)
+    else:
+        for j in range(n):
+            _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
+
+
+@register_jitable(**INLINE_OPTIONS)
+def _draw_move(s, problem, inputs, ws, t, j, scales):
+    """The first half of a particle's stage ``t -> t + 1``: its parent ``p``, the jittered
+    parent state into ``ws.jittered_states[t + 1, j]`` and the move ``u_t`` (drawn and
+    projected, or held) into ``ws.raw_controls`` / ``ws.controls``. Returns
+    ``(p, u_e, u_t, parent u_e, parent u_t)``."""
+    X, XT, UC, UR = ws.states, ws.jittered_states, ws.controls, ws.raw_controls
+    jitter, noise_x, noise_u = inputs.jitter, inputs.noise_x, inputs.noise_u
+    p = ws.resampled[t, j]
+    pu_e = UC[t, p, 0]
+    pu_t = UC[t, p, 1]
+    if scales.use_jitter:
+        for d in range(6):
+            XT[t + 1, j, d] = X[t, p, d] + jitter[d] * noise_x[t, j, d]
+    else:
+        for d in range(6):
+            XT[t + 1, j, d] = X[t, p, d]
+    if t < s.control_horizon:
+        if s.prior == PRIOR_INCREMENTAL:
+            ue = pu_e + s.sampling_std_e * noise_u[t, j, 0]
+            ut = pu_t + s.sampling_std_t * noise_u[t, j, 1]
+        else:
+            ue = s.prior_mean_e + s.sampling_std_e * noise_u[t, j, 0]
+            ut = s.prior_mean_t + s.sampling_std_t * noise_u[t, j, 1]
+        UR[t + 1, j, 0] = ue
+        UR[t + 1, j, 1] = ut
+        if s.input_constraints == INPUTS_HARD:
+            ue, ut = project_control(ue, ut, pu_e, pu_t, problem)
+    else:
+        ue = pu_e
+        ut = pu_t
+        UR[t + 1, j, 0] = ue
+        UR[t + 1, j, 1] = ut
+    UC[t + 1, j, 0] = ue
+    UC[t + 1, j, 1] = ut
+    return p, ue, ut, pu_e, pu_t
+
+
+@register_jitable(**INLINE_OPTIONS)
+def _record_step(ws, t, j, p, nxt, cost, penalty, scales):
+    """The second half of a particle's stage: the state reached, the path cost, the
+    genealogy and the stage's log-weight ``log w_p - J_t / lambda - penalty / (2 sigma^2)``."""
+    X = ws.states
+    for d in range(6):
+        X[t + 1, j, d] = nxt[d]
+    ws.path_costs[t + 1, j] = ws.path_costs[t, p] + cost
+    ws.parents[t + 1, j] = p
+    ws.roots[t + 1, j] = j if t == 0 else ws.roots[t, p]
+    ws.new_log_weights[j] = (
+        ws.log_weights[p] - cost * scales.inv_temperature - penalty * scales.inv_two_sigma2
+    )
+
+
+def _particle_body(s, problem, aircraft, inputs, ws, t, j, scales):
+    """Move particle ``j`` from horizon step ``t`` to ``t + 1`` and weight it (the body of
+    the scalar serial and the parallel forward stage)."""
+    p, ue, ut, pu_e, pu_t = _draw_move(s, problem, inputs, ws, t, j, scales)
+    nxt, cost, penalty = stage_transition(
+        s,
+        problem,
+        aircraft,
+        ws.jittered_states[t + 1, j],
+        (ue, ut),
+        (pu_e, pu_t),
+        inputs.deck_prediction[t + 1],
+        inputs.wind_x,
+        inputs.wind_h,
+    )
+    _record_step(ws, t, j, p, nxt, cost, penalty, scales)
+
+
+# One compiled body for the serial and the parallel loop (same bits). Not inline="always":
+# in the prange loop Numba 0.68 then gave wrong answers (tests/test_capf.py posterior mean,
+# N = 20 000, off by 7 se); in the serial loop only, fast-math rounds the two differently.
+_propagate_particle_call = njit(error_model="numpy", fastmath=FASTMATH)(_particle_body)
+
+
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)
+def _forward_stage_parallel(s, problem, aircraft, inputs, ws, t, scales):
+    for j in prange(s.num_particles):
+        _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
+
+
+# Rows of ``workspace.lanes`` in the vectorised stage: the state (0-5), the move (6-7),
+# the parent's move (8-9), the stage cost (10) and the barrier penalty (11).
+_LANE_CONTROL = 6
+_LANE_PREVIOUS = 8
+_LANE_COST = 10
+_LANE_PENALTY = 11
+
+
+@register_jitable
+def _forward_stage_vector(s, problem, aircraft, inputs, ws, t, scales, start, stop):
+    """The forward stage of particles ``start .. stop-1`` with the model and the cost
+    vectorised across particles: the same arithmetic as :func:`_particle_body` per
+    particle, in passes over ``workspace.lanes`` (one row per quantity, one column per
+    particle) that LLVM turns into SIMD code: the moves (scalar: indexed by parent), each
+    RK4 substep, the cost and penalty, the bookkeeping (scalar)."""
+    lanes = ws.lanes
+    for j in range(start, stop):
+        p, ue, ut, pu_e, pu_t = _draw_move(s, problem, inputs, ws, t, j, scales)
+        for d in range(6):
+            lanes[d, j] = ws.jittered_states[t + 1, j, d]
+        lanes[_LANE_CONTROL, j] = ue
+        lanes[_LANE_CONTROL + 1, j] = ut
+        lanes[_LANE_PREVIOUS, j] = pu_e
+        lanes[_LANE_PREVIOUS + 1, j] = pu_t
+    # Whole SIMD blocks: the columns past ``stop`` (up to a multiple of LANE_BLOCK, within
+    # the padded width) copy column ``start`` and are computed and ignored, so that no
+    # particle goes through the slow scalar remainder of the vector loop.
+    padded = min(lanes.shape[1], start + -(-(stop - start) // LANE_BLOCK) * LANE_BLOCK)
+    for j in range(stop, padded):
+        for r in range(_LANE_PENALTY + 1):
+            lanes[r, j] = lanes[r, start]
+    h = problem.dt / s.substeps
+    for _ in range(s.substeps):
+        _rk4_lanes(lanes, start, padded, inputs.wind_x, inputs.wind_h, aircraft, h)
+    _cost_lanes(s, problem, aircraft, lanes, start, padded, inputs.deck_prediction[t + 1], inputs)
+    for j in range(start, stop):
+        nxt = (lanes[0, j], lanes[1, j], lanes[2, j], lanes[3, j], lanes[4, j], lanes[5, j])
+        _record_step(
+            ws, t, j, ws.resampled[t, j], nxt, lanes[_LANE_COST, j], lanes[_LANE_PENALTY, j],
+            scales,
+        )  # fmt: skip
+
+
+@register_jitable
+def _rk4_lanes(lanes, start, stop, wind_x, wind_h, aircraft, h):
+    """One RK4 substep of length ``h`` of particles ``start .. stop-1``, in place (a SIMD
+    loop)."""
+    for i in range(stop - start):
+        j = np.uint64(start + i)  # unsigned: no negative-index wraparound (it stops SIMD)
+        state = (lanes[0, j], lanes[1, j], lanes[2, j], lanes[3, j], lanes[4, j], lanes[5, j])
+        control = (lanes[_LANE_CONTROL, j], lanes[_LANE_CONTROL + 1, j])
+        nxt = rk4_tuple(state, control, wind_x, wind_h, aircraft, h, 1)
+        # Written out: indexing a tuple by a loop variable compiles to a switch, which
+        # stops the vectoriser.
+        lanes[0, j] = nxt[0]
+        lanes[1, j] = nxt[1]
+        lanes[2, j] = nxt[2]
+        lanes[3, j] = nxt[3]
+        lanes[4, j] = nxt[4]
+        lanes[5, j] = nxt[5]
+
+
+@register_jitable
+def _cost_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, inputs):
+    """The stage cost and barrier penalty of particles ``start .. stop-1`` at the state
+    reached (a SIMD loop over :func:`~carrier_landing.control.rollout.stage_cost_penalty`)."""
+    wind_x, wind_h = inputs.wind_x, inputs.wind_h
+    for i in range(stop - start):
+        j = np.uint64(start + i)  # unsigned: no negative-index wraparound (it stops SIMD)
+        state = (lanes[0, j], lanes[1, j], lanes[2, j], lanes[3, j], lanes[4, j], lanes[5, j])
+        control = (lanes[_LANE_CONTROL, j], lanes[_LANE_CONTROL + 1, j])
+        previous = (lanes[_LANE_PREVIOUS, j], lanes[_LANE_PREVIOUS + 1, j])
+        cost, penalty = stage_cost_penalty(
+            s, problem, aircraft, state, control, previous, deck_heave_m, wind_x, wind_h
+        )
+        lanes[_LANE_COST, j] = cost
+        lanes[_LANE_PENALTY, j] = penalty
+
+
+# Particles per task of the parallel vectorised stage: whole SIMD blocks, few tasks.
+_CHUNK = 8 * LANE_BLOCK
+
+
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)
+def _forward_stage_vector_parallel(s, problem, aircraft, inputs, ws, t, scales):
+    n = s.num_particles
+    for c in prange((n + _CHUNK - 1) // _CHUNK):
+        start = c * _CHUNK
+        stop = min(n, start + _CHUNK)
+        _forward_stage_vector(s, problem, aircraft, inputs, ws, t, scales, start, stop)

@@ -1,0 +1,282 @@
+"""Elementary functions that compile to branch-free code, so that loops over particles
+vectorise: ``exp``, ``sin``, ``cos``, ``atan2`` and ``softplus``.
+
+Why: the pip build of Numba calls the C library for ``exp``, ``sin``, ``cos`` and
+``atan2``; a loop that calls a library function is not vectorised by LLVM, and these calls
+are most of the cost of a model evaluation (``docs/performance.md``). Each function here
+has two implementations:
+
+* called from Python (``trim``, the CasADi baselines on ``SX`` symbols, tests) it is the
+  NumPy function (``np.exp`` and so on), so the model's equations stay one piece of code
+  that CasADi can trace;
+* called from a Numba kernel it is the polynomial approximation below: range reduction,
+  a polynomial, a reconstruction by selects (no branch, no call), compiled with the
+  IEEE semantics of its own (no fast-math, so the reductions are not reassociated away)
+  and forced inline into the caller's loop.
+
+Every compiled kernel of the package (the plant's RK4 and the controllers' rollouts) uses
+the second form, so the plant and every model inside a controller keep evaluating the same
+numbers. The largest differences from the C library (via NumPy) measured on dense random
+grids, and asserted by ``tests/test_vecmath.py``: 1 ulp for ``exp``, 2 ulp for ``sin`` and
+``cos`` for ``|x| <= 1e5`` (beyond, the three-part reduction of ``x - k pi/2`` slowly
+loses bits; the model's angles are a few radians), 3 ulp for ``atan2`` and 4 ulp for
+``softplus``. The special values (``inf``, ``nan``, signed zeros) are the C library's.
+
+The polynomial coefficients are computed here, at import, from the functions' Taylor
+series (exp, sin, cos) or by Chebyshev interpolation of a series evaluated to full
+precision (atan, and ``log1p`` inside softplus); nothing is copied from a maths library.
+"""
+
+from __future__ import annotations
+
+import math
+from decimal import Decimal, getcontext
+
+import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic, overload, register_jitable
+
+# Compile options of a helper called inside a loop over particles (these functions, and
+# the model's, the cost's and the rollout's helpers): no Python zero-division checks (a
+# check is a branch out of the loop, which stops the vectoriser) and LLVM ``alwaysinline``
+# into the caller. No fast-math here: the compensated reductions must not be reassociated.
+INLINE_OPTIONS = {"error_model": "numpy", "forceinline": True}
+_kernel = register_jitable(**INLINE_OPTIONS)
+
+
+@intrinsic
+def _float_from_bits(typingctx, bits):
+    """Reinterpret an int64 as the float64 with the same bits (no conversion)."""
+    sig = types.float64(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return sig, codegen
+
+
+@_kernel
+def _pow2(k):
+    """``2.0 ** k`` for an integral float ``-1022 <= k <= 1023`` built from its bits."""
+    return _float_from_bits((np.int64(k) + 1023) << 52)
+
+
+# --- constants ------------------------------------------------------------------------
+
+getcontext().prec = 60
+_PI = Decimal("3.14159265358979323846264338327950288419716939937510582097494")
+_LN2 = Decimal("0.693147180559945309417232121458176568075500134360255254120680")
+
+
+def _split(value: Decimal, bits: int) -> tuple[float, float, float]:
+    """``value`` as ``hi + mid + lo`` where ``hi`` and ``mid`` keep only their leading
+    ``bits`` bits, so that ``k * hi`` and ``k * mid`` are exact for ``|k| < 2**(53-bits)``."""
+    parts = []
+    rest = value
+    for _ in range(2):
+        f = float(rest)
+        m, e = math.frexp(f)
+        part = math.ldexp(math.floor(m * 2.0**bits), e - bits)
+        parts.append(part)
+        rest -= Decimal(part)
+    parts.append(float(rest))
+    return parts[0], parts[1], parts[2]
+
+
+_LN2_HI, _LN2_MID, _LN2_LO = _split(_LN2, 32)
+_INV_LN2 = float(1 / _LN2)
+_PIO2_HI, _PIO2_MID, _PIO2_LO = _split(_PI / 2, 33)
+_TWO_OVER_PI = float(2 / _PI)
+_PI_F = float(_PI)
+_PIO2_F = float(_PI / 2)
+_PIO4_F = float(_PI / 4)
+_PIO4_LO = float(_PI / 4 - Decimal(_PIO4_F))
+_PIO2_LO_F = float(_PI / 2 - Decimal(_PIO2_F))
+_PI_LO_F = float(_PI - Decimal(_PI_F))
+_TAN_PI_8 = float(Decimal(2).sqrt() - 1)
+
+# Taylor coefficients: exp r^0..r^13 (|r| <= ln2/2: the truncation is below 1e-17),
+# sin r^3..r^17 and cos r^4..r^16 (|r| <= pi/4: below 5e-17).
+_EXP = tuple(1.0 / math.factorial(k) for k in range(14))
+_SIN = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(1, 9))
+_COS = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(2, 9))
+
+
+def _interpolated_power_series(series, upper: float, degree: int) -> tuple[float, ...]:
+    """Power-basis coefficients (in ``s``, on ``[0, upper]``) of the Chebyshev interpolant
+    of ``series(s)``, a function given by a convergent series evaluated to full precision."""
+    cheb = np.polynomial.Chebyshev.interpolate(series, degree, domain=[0.0, upper])
+    return tuple(float(c) for c in cheb.convert(kind=np.polynomial.Polynomial).coef)
+
+
+def _atan_correction(s):
+    """``(atan(t) / t - 1) / s`` with ``s = t^2``: ``sum_k (-1)^(k+1) s^k / (2k + 3)``."""
+    s = np.asarray(s, dtype=float)
+    return sum((-1.0) ** (k + 1) * s**k / (2 * k + 3) for k in range(80))
+
+
+def _atanh_correction(s):
+    """``(atanh(t) / t - 1) / s`` with ``s = t^2``: ``sum_k s^k / (2k + 3)``."""
+    s = np.asarray(s, dtype=float)
+    return sum(s**k / (2 * k + 3) for k in range(80))
+
+
+# atan on |t| <= tan(pi/8) (s <= 0.1716) and atanh on |t| <= 1/3 (s <= 1/9): the
+# interpolation error of these degrees is below 1e-17 (measured in the tests).
+_ATAN = _interpolated_power_series(_atan_correction, _TAN_PI_8**2, 14)
+_ATANH = _interpolated_power_series(_atanh_correction, 1.0 / 9.0, 13)
+
+
+def _horner(coefficients: tuple[float, ...]):
+    """A compiled ``p(x) = c[0] + c[1] x + ...`` in Horner form, written out term by term
+    (a loop over a tuple would compile to a switch, which stops the vectoriser)."""
+    text = repr(coefficients[-1])
+    for c in reversed(coefficients[:-1]):
+        text = f"({text}) * x + {c!r}"
+    namespace: dict = {}
+    exec(f"def polynomial(x):\n    return {text}\n", namespace)  # noqa: S102 (generated)
+    return _kernel(namespace["polynomial"])
+
+
+_EXP_POLY = _horner(_EXP)
+_SIN_POLY = _horner(_SIN)
+_COS_POLY = _horner(_COS)
+_ATAN_POLY = _horner(_ATAN)
+_ATANH_POLY = _horner(_ATANH)
+
+
+# --- the functions ---------------------------------------------------------------------
+
+
+def exp(x):
+    """``e^x`` (NumPy in Python; the branch-free kernel in Numba)."""
+    return np.exp(x)
+
+
+def sin(x):
+    """``sin x`` (NumPy in Python; the branch-free kernel in Numba)."""
+    return np.sin(x)
+
+
+def cos(x):
+    """``cos x`` (NumPy in Python; the branch-free kernel in Numba)."""
+    return np.cos(x)
+
+
+def atan2(y, x):
+    """``atan2(y, x)`` in ``[-pi, pi]`` (NumPy in Python; the branch-free kernel in Numba)."""
+    return np.arctan2(y, x)
+
+
+def softplus(z):
+    """``ln(1 + e^z)`` without overflow: ``max(z, 0) + log1p(e^-|z|)``."""
+    return np.maximum(z, 0.0) + np.log1p(np.exp(-np.abs(z)))
+
+
+@_kernel
+def _exp_kernel(x):
+    # x = k ln2 + r with |r| <= ln2/2 (three-part ln2: k ln2_hi, k ln2_mid exact), then
+    # e^x = P(r) 2^k, with 2^k applied as two factors so that results between 2^-1074
+    # and 2^-1022 come out subnormal and x > 709.78 overflows to inf, as in the C library.
+    xc = min(max(x, -800.0), 800.0)
+    k = np.floor(xc * _INV_LN2 + 0.5)
+    r = ((xc - k * _LN2_HI) - k * _LN2_MID) - k * _LN2_LO
+    half = np.floor(k * 0.5)
+    value = _EXP_POLY(r) * _pow2(half) * _pow2(k - half)
+    return value if x == x else x
+
+
+@_kernel
+def _sincos_kernel(x):
+    # x = k pi/2 + r with |r| <= pi/4 (three-part pi/2), then the quadrant k mod 4 picks
+    # (sin, cos) of x among (+-sin r, +-cos r) by selects.
+    k = np.floor(x * _TWO_OVER_PI + 0.5)
+    r = ((x - k * _PIO2_HI) - k * _PIO2_MID) - k * _PIO2_LO
+    z = r * r
+    s = r + r * z * _SIN_POLY(z)
+    s = s if r != 0.0 else r  # sin(-0) = -0
+    c = 1.0 - 0.5 * z + z * z * _COS_POLY(z)
+    q = k - 4.0 * np.floor(k * 0.25)
+    sin_x = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
+    cos_x = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
+    return sin_x, cos_x
+
+
+@_kernel
+def _atan2_kernel(y, x):
+    # t = min/max of |x|, |y| in [0, 1]; above tan(pi/8), atan t = pi/4 + atan((t-1)/(t+1))
+    # atan on |t| <= tan(pi/8) as t + t s P(s); then the octant by reflections.
+    # One division: (t - 1) / (t + 1) = (small - big) / (small + big).
+    ax = abs(x)
+    ay = abs(y)
+    big = max(ax, ay)
+    small = min(ax, ay)
+    both_inf = big == math.inf and small == math.inf
+    # Scale huge arguments by 2^-4 (exact) so that small + big cannot overflow.
+    scale = 0.0625 if big > 1e300 else 1.0
+    big = big * scale
+    small = small * scale
+    upper = small > _TAN_PI_8 * big
+    numerator = small - big if upper else small
+    denominator = small + big if upper else big
+    tr = numerator / denominator if big > 0.0 else 0.0
+    tr = 0.0 if both_inf else tr
+    s = tr * tr
+    a = tr + tr * s * _ATAN_POLY(s)
+    a = (_PIO4_F + (a + _PIO4_LO)) if upper else a
+    a = (_PIO2_F - a) + _PIO2_LO_F if ay > ax else a
+    # atan2(inf, inf) = pi/4: tr was set to 0 above, put the octant back.
+    a = _PIO4_F if both_inf else a
+    a = (_PI_F - a) + _PI_LO_F if math.copysign(1.0, x) < 0.0 else a
+    a = math.copysign(a, y)
+    return a if (x == x and y == y) else x + y
+
+
+@_kernel
+def _softplus_kernel(z):
+    # log1p(u) for u = e^-|z| in (0, 1]: 2 atanh(u / (2 + u)) = 2 t (1 + s Q(s)), s = t^2.
+    u = _exp_kernel(-abs(z))
+    t = u / (2.0 + u)
+    s = t * t
+    value = max(z, 0.0) + 2.0 * (t + t * s * _ATANH_POLY(s))
+    return value if z == z else z
+
+
+def _is_real(*args):
+    return all(isinstance(a, (types.Float, types.Integer)) for a in args)
+
+
+@overload(exp, jit_options=INLINE_OPTIONS)
+def _exp_overload(x):
+    if _is_real(x):
+        return lambda x: _exp_kernel(float(x))
+    return None
+
+
+@overload(sin, jit_options=INLINE_OPTIONS)
+def _sin_overload(x):
+    if _is_real(x):
+        return lambda x: _sincos_kernel(float(x))[0]
+    return None
+
+
+@overload(cos, jit_options=INLINE_OPTIONS)
+def _cos_overload(x):
+    if _is_real(x):
+        return lambda x: _sincos_kernel(float(x))[1]
+    return None
+
+
+@overload(atan2, jit_options=INLINE_OPTIONS)
+def _atan2_overload(y, x):
+    if _is_real(y, x):
+        return lambda y, x: _atan2_kernel(float(y), float(x))
+    return None
+
+
+@overload(softplus, jit_options=INLINE_OPTIONS)
+def _softplus_overload(z):
+    if _is_real(z):
+        return lambda z: _softplus_kernel(float(z))
+    return None

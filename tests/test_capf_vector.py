@@ -1,0 +1,94 @@
+"""The vectorised forward stage (``CapfSettings.vectorised``, the default) computes what the
+particle-by-particle loop computes: for the same draws, the same control, weights, states
+and diagnostics to round-off, in every mode of the kernel, serial and in parallel chunks,
+for particle counts that do and do not fill whole SIMD blocks.
+
+The particle-by-particle loop is the reference: it is the kernel of the earlier rounds,
+whose answers ``test_capf.py`` and ``test_capf_fast.py`` check against quadrature and
+direct rollouts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from capf_oracles import TRIM, make_controller, observe, start_state
+
+CASES = {
+    "improved, genealogy, jitter, resampling": dict(
+        n=50, smoother="genealogy", threshold=0.5, jitter=(0.05, 0.05, 0.02, 0.02, 1e-3, 1e-3)
+    ),
+    "traditional (soft inputs, i.i.d. prior), FFBSm, N=37, Hc=3": dict(
+        n=37, smoother="ffbsm", threshold=0.5, improved=False, control_horizon=3
+    ),
+    "improved, multinomial, best move, N=13": dict(
+        n=13, resampling="multinomial", output="best", threshold=1.0, control_horizon=2
+    ),
+    "improved, FFBSm with jitter, N=64": dict(
+        n=64, smoother="ffbsm", threshold=0.3, jitter=(0.02, 0.02, 0.01, 0.01, 5e-4, 5e-4)
+    ),
+}
+
+STEPS = [(start_state(1.0), 0.0), (start_state(-0.5), 0.3), (start_state(2.0), -0.2)]
+
+
+def _pair(case, **extra):
+    kwargs = dict(std=(0.02, 0.04), temperature=2.0, seed=11, **case, **extra)
+    vector = make_controller(**kwargs)
+    scalar = make_controller(**kwargs)
+    scalar.settings = scalar.settings._replace(vectorised=False, parallel=False)
+    assert vector.settings.vectorised and not scalar.settings.vectorised
+    return vector, scalar
+
+
+def _fly(controller):
+    out = []
+    for x0, heave in STEPS:
+        deck = heave + 0.1 * np.sin(np.arange(controller.horizon + 1) / 3.0)
+        u, info = controller.step(observe(x0, deck, last_control=TRIM.control() + [0.002, 0.0]))
+        ws = controller.workspace
+        out.append((u, info, ws.weights.copy(), ws.states.copy(), ws.path_costs.copy()))
+    return out
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_vectorised_stage_equals_the_particle_loop(name):
+    vector, scalar = _pair(CASES[name])
+    for (u_v, info_v, w_v, x_v, c_v), (u_s, info_s, w_s, x_s, c_s) in zip(
+        _fly(vector), _fly(scalar), strict=True
+    ):
+        np.testing.assert_allclose(u_v, u_s, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(x_v, x_s, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(w_v, w_s, rtol=1e-9, atol=1e-12)
+        finite = np.isfinite(c_s)
+        np.testing.assert_array_equal(finite, np.isfinite(c_v))
+        np.testing.assert_allclose(c_v[finite], c_s[finite], rtol=1e-10)
+        for key in ("num_resamples", "distinct_first_moves", "fallback"):
+            assert info_v[key] == info_s[key], key
+        for key in ("ess_first_moves", "ess_min", "expected_cost", "best_cost"):
+            assert info_v[key] == pytest.approx(info_s[key], rel=1e-9), key
+
+
+def test_parallel_vectorised_chunks_equal_the_serial_particle_loop():
+    """N = 300 on all cores in SIMD chunks (the last one partial) against the serial loop."""
+    case = dict(n=300, smoother="genealogy", threshold=0.5, jitter=(0.02,) * 4 + (5e-4,) * 2)
+    vector, scalar = _pair(case, parallel=True)
+    assert vector.settings.parallel
+    for (u_v, _, w_v, x_v, _), (u_s, _, w_s, x_s, _) in zip(
+        _fly(vector), _fly(scalar), strict=True
+    ):
+        np.testing.assert_allclose(u_v, u_s, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(x_v, x_s, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(w_v, w_s, rtol=1e-9, atol=1e-12)
+
+
+def test_padding_columns_do_not_leak_into_the_particles():
+    """N = 13 fills two SIMD blocks of 8: the three padding columns carry copies of
+    particle 0 through the stage, and the states recorded are the 13 real columns."""
+    vector, _ = _pair(CASES["improved, multinomial, best move, N=13"])
+    _fly(vector)
+    ws = vector.workspace
+    assert ws.lanes.shape[1] == 16
+    np.testing.assert_array_equal(ws.lanes[:6, 13:], np.repeat(ws.lanes[:6, :1], 3, axis=1))
+    np.testing.assert_array_equal(ws.states[vector.horizon], ws.lanes[:6, :13].T)
