@@ -10,10 +10,16 @@ direct rollouts.
 
 from __future__ import annotations
 
+import re
+
+import llvmlite.binding as ll
 import numpy as np
 import pytest
+from numba import njit
 
-from capf_oracles import TRIM, make_controller, observe, start_state
+from capf_oracles import PRESET, PROBLEM, TRIM, make_controller, observe, start_state
+from carrier_landing.control.capf_stage import FASTMATH, _cost_lanes, _rk4_lanes
+from carrier_landing.control.capf_types import CapfInputs
 
 CASES = {
     "improved, genealogy, jitter, resampling": dict(
@@ -92,3 +98,36 @@ def test_padding_columns_do_not_leak_into_the_particles():
     assert ws.lanes.shape[1] == 16
     np.testing.assert_array_equal(ws.lanes[:6, 13:], np.repeat(ws.lanes[:6, :1], 3, axis=1))
     np.testing.assert_array_equal(ws.states[vector.horizon], ws.lanes[:6, :13].T)
+
+
+@njit(fastmath=FASTMATH, error_model="numpy")
+def _rk4_pass(lanes, n, inputs, aircraft):
+    _rk4_lanes(lanes, 0, n, inputs.wind_x, inputs.wind_h, aircraft, 0.01)
+
+
+@njit(fastmath=FASTMATH, error_model="numpy")
+def _cost_pass(settings, problem, aircraft, lanes, n, inputs):
+    _cost_lanes(settings, problem, aircraft, lanes, 0, n, 0.0, inputs)
+
+
+def test_the_model_and_cost_passes_compile_to_simd_code():
+    """Each of the RK4 and cost passes calls no library maths and, on an AVX2 machine, is
+    a packed SIMD loop (a pass that falls back to scalar code still passes the tests
+    above, only slower: this catches a change that silently stops the vectoriser, such as
+    a branch out of the loop, a tuple indexed by a loop variable or a library call)."""
+    c = make_controller(16, (0.02, 0.04), 2.0)
+    c.step(observe(start_state(1.0), np.zeros(c.horizon + 1)))
+    inputs = CapfInputs(1.0, *([np.zeros(1)] * 3), -11.0, 0.3, *([np.zeros((1, 1, 1))] * 2),
+                        np.zeros((1, 1)), np.zeros(6))  # fmt: skip
+    lanes = c.workspace.lanes.copy()
+    _rk4_pass(lanes, 16, inputs, PRESET.params)
+    _cost_pass(c.settings, PROBLEM, PRESET.params, lanes, 16, inputs)
+    assert np.all(np.isfinite(lanes))
+    for compiled in (_rk4_pass, _cost_pass):
+        sig = compiled.signatures[0]
+        calls = set(re.findall(r"call [^@]*@([A-Za-z_][\w.]*)", compiled.inspect_llvm(sig)))
+        libm = {c for c in calls if re.match(r"(llvm\.)?(exp|sin|cos|atan2|log1p)(\.|$)", c)}
+        assert not libm, libm
+        if "+avx2" in ll.get_host_cpu_features().flatten():
+            packed = len(re.findall(r"pd\s+%[yz]mm", compiled.inspect_asm(sig)))
+            assert packed > 150, (compiled.__name__, packed)

@@ -91,9 +91,6 @@ _TWO_OVER_PI = float(2 / _PI)
 _PI_F = float(_PI)
 _PIO2_F = float(_PI / 2)
 _PIO4_F = float(_PI / 4)
-_PIO4_LO = float(_PI / 4 - Decimal(_PIO4_F))
-_PIO2_LO_F = float(_PI / 2 - Decimal(_PIO2_F))
-_PI_LO_F = float(_PI - Decimal(_PI_F))
 _TAN_PI_8 = float(Decimal(2).sqrt() - 1)
 
 # Taylor coefficients: exp r^0..r^13 (|r| <= ln2/2: the truncation is below 1e-17),
@@ -224,11 +221,11 @@ def _atan2_kernel(y, x):
     tr = 0.0 if both_inf else tr
     s = tr * tr
     a = tr + tr * s * _ATAN_POLY(s)
-    a = (_PIO4_F + (a + _PIO4_LO)) if upper else a
-    a = (_PIO2_F - a) + _PIO2_LO_F if ay > ax else a
+    a = _PIO4_F + a if upper else a
+    a = _PIO2_F - a if ay > ax else a
     # atan2(inf, inf) = pi/4: tr was set to 0 above, put the octant back.
     a = _PIO4_F if both_inf else a
-    a = (_PI_F - a) + _PI_LO_F if math.copysign(1.0, x) < 0.0 else a
+    a = _PI_F - a if math.copysign(1.0, x) < 0.0 else a
     a = math.copysign(a, y)
     return a if (x == x and y == y) else x + y
 
