@@ -198,8 +198,14 @@ def _rk4_lanes(lanes, start, stop, wind_x, wind_h, aircraft, h):
         state = (lanes[0, j], lanes[1, j], lanes[2, j], lanes[3, j], lanes[4, j], lanes[5, j])
         control = (lanes[_LANE_CONTROL, j], lanes[_LANE_CONTROL + 1, j])
         nxt = rk4_tuple(state, control, wind_x, wind_h, aircraft, h, 1)
-        for d in range(6):
-            lanes[d, j] = nxt[d]
+        # Written out: with a loop over d the vectorised body is bypassed at run time
+        # (3x slower, although packed code is still emitted).
+        lanes[0, j] = nxt[0]
+        lanes[1, j] = nxt[1]
+        lanes[2, j] = nxt[2]
+        lanes[3, j] = nxt[3]
+        lanes[4, j] = nxt[4]
+        lanes[5, j] = nxt[5]
 
 
 @register_jitable
