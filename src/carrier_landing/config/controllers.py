@@ -56,7 +56,15 @@ class CapfConfig(_Strict):
         1, ge=1, le=500, description="H_c: 1 = one move held over the horizon; H = a move per step"
     )
     substeps: int = Field(1, ge=1, le=20, description="RK4 substeps of the prediction model")
-    smoother: Literal["ffbsm", "genealogy"] = "ffbsm"
+    smoother: Literal["ffbsm", "genealogy"] = Field(
+        "genealogy",
+        description=(
+            "genealogy: a first move weighs what its descendants weigh; ffbsm: the backward "
+            "pass of Eqs. 26-28. With one held move and no state jitter (the defaults) the "
+            "two give the same control to 2e-16 and genealogy costs ~20 % less per step "
+            "(docs/performance.md); with jitter or several moves they differ"
+        ),
+    )
     resampling: Literal["systematic", "multinomial"] = "systematic"
     resample_threshold: float = Field(
         0.5, ge=0.0, le=1.0, description="resample when ESS < threshold N (1: every step)"

@@ -26,7 +26,7 @@ The virtual stochastic system (the readings of the paper chosen here, ``docs/con
 Smoothers: ``genealogy`` (O(N H): a first move's weight is the total final weight of its
 descendants) and ``ffbsm`` (O(N^2 H), forward-filtering backward-smoothing, Eqs. 26-28,
 with the transition density of the virtual system; with zero jitter and ``H_c = 1`` it
-gives the same control as ``genealogy``).
+gives the same control as ``genealogy``, the default, which costs less).
 
 Code: one solve is :func:`carrier_landing.control.capf_kernel.capf_kernel` (pure Numba;
 its modes, settings, inputs, workspace and info fields are in
