@@ -157,6 +157,7 @@ def make_controller(
     problem=PROBLEM,
     parallel=None,
     held_importance_sampling=True,
+    substeps=1,
 ):
     """A CAPF controller on the shared problem (or ``problem``), reset to the trim control
     (step it with :func:`observe`)."""
@@ -165,6 +166,7 @@ def make_controller(
         num_particles=n,
         horizon=horizon,
         control_horizon=control_horizon,
+        substeps=substeps,
         smoother=smoother,
         resampling=resampling,
         resample_threshold=threshold,

@@ -17,9 +17,18 @@ import numpy as np
 import pytest
 from numba import njit
 
-from capf_oracles import PRESET, PROBLEM, TRIM, make_controller, observe, start_state
-from carrier_landing.control.capf_stage import FASTMATH, _cost_lanes, _rk4_lanes
-from carrier_landing.control.capf_types import CapfInputs
+from capf_oracles import (
+    PRESET,
+    PROBLEM,
+    TRIM,
+    barrier_square,
+    make_controller,
+    observe,
+    start_state,
+)
+from carrier_landing.control.capf_stage import _CHUNK, FASTMATH, _cost_lanes, _rk4_lanes
+from carrier_landing.control.capf_types import LANE_BLOCK, CapfInputs
+from carrier_landing.control.rollout import barrier_sum
 
 CASES = {
     "improved, genealogy, jitter, resampling": dict(
@@ -34,6 +43,7 @@ CASES = {
     "improved, FFBSm with jitter, N=64": dict(
         n=64, smoother="ffbsm", threshold=0.3, jitter=(0.02, 0.02, 0.01, 0.01, 5e-4, 5e-4)
     ),
+    "improved, three RK4 substeps, N=21": dict(n=21, threshold=0.5, substeps=3),
 }
 
 STEPS = [(start_state(1.0), 0.0), (start_state(-0.5), 0.3), (start_state(2.0), -0.2)]
@@ -77,27 +87,60 @@ def test_vectorised_stage_equals_the_particle_loop(name):
 
 
 def test_parallel_vectorised_chunks_equal_the_serial_particle_loop():
-    """N = 300 on all cores in SIMD chunks (the last one partial) against the serial loop."""
+    """N = 300 on all cores in SIMD chunks (the last one partial) against the serial loop;
+    the last chunk's padding copies its own first particle (256), so the chunked path ran."""
     case = dict(n=300, smoother="genealogy", threshold=0.5, jitter=(0.02,) * 4 + (5e-4,) * 2)
     vector, scalar = _pair(case, parallel=True)
     assert vector.settings.parallel
+    assert _CHUNK % LANE_BLOCK == 0  # a chunk's padding never reaches the next chunk
     for (u_v, _, w_v, x_v, _), (u_s, _, w_s, x_s, _) in zip(
         _fly(vector), _fly(scalar), strict=True
     ):
         np.testing.assert_allclose(u_v, u_s, rtol=0, atol=1e-12)
         np.testing.assert_allclose(x_v, x_s, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(w_v, w_s, rtol=1e-9, atol=1e-12)
+    lanes = vector.workspace.lanes
+    assert lanes.shape[1] == 304
+    np.testing.assert_array_equal(lanes[:, 300:], np.repeat(lanes[:, 256:257], 4, axis=1))
+    assert not np.array_equal(lanes[:6, 256], lanes[:6, 0])
 
 
 def test_padding_columns_do_not_leak_into_the_particles():
     """N = 13 fills two SIMD blocks of 8: the three padding columns carry copies of
-    particle 0 through the stage, and the states recorded are the 13 real columns."""
-    vector, _ = _pair(CASES["improved, multinomial, best move, N=13"])
+    particle 0 through the stage, and the states recorded are the 13 real columns (no
+    resampling and a move per particle, so that every column differs)."""
+    vector, _ = _pair(dict(n=13, threshold=0.0))
     _fly(vector)
     ws = vector.workspace
     assert ws.lanes.shape[1] == 16
-    np.testing.assert_array_equal(ws.lanes[:6, 13:], np.repeat(ws.lanes[:6, :1], 3, axis=1))
+    assert len({tuple(c) for c in ws.lanes[:6, :13].T}) == 13
+    np.testing.assert_array_equal(ws.lanes[:12, 13:], np.repeat(ws.lanes[:12, :1], 3, axis=1))
     np.testing.assert_array_equal(ws.states[vector.horizon], ws.lanes[:6, :13].T)
+
+
+@njit(error_model="numpy")
+def _barrier_sums(margins10, margins12, alpha, beta):
+    return (
+        barrier_sum((margins10[0],), alpha, beta),
+        barrier_sum((margins10[0], margins10[1], margins10[2], margins10[3], margins10[4],
+                     margins10[5], margins10[6], margins10[7], margins10[8], margins10[9]),
+                    alpha, beta),
+        barrier_sum((margins12[0], margins12[1], margins12[2], margins12[3], margins12[4],
+                     margins12[5], margins12[6], margins12[7], margins12[8], margins12[9],
+                     margins12[10], margins12[11]), alpha, beta),
+    )  # fmt: skip
+
+
+def test_barrier_sum_adds_every_margin():
+    """The written-out sum against Eq. 33 summed term by term (``capf_oracles``), for tuples
+    of 1, 10 and 12 margins: margins where beta g >= -7 (no shortcut) and far below."""
+    rng = np.random.default_rng(5)
+    m10, m12 = rng.uniform(-0.7, 0.5, 10), rng.uniform(-0.7, 0.5, 12)
+    m12[[3, 8]] = -5.0  # phi^2 ~ 1e-45: the shortcut's zero is exact to the test
+    alpha, beta = 10.0, 10.0
+    got = _barrier_sums(m10, m12, alpha, beta)
+    expected = [sum(barrier_square(g, alpha, beta) for g in m) for m in (m10[:1], m10, m12)]
+    np.testing.assert_allclose(got, expected, rtol=1e-13)
 
 
 @njit(fastmath=FASTMATH, error_model="numpy")

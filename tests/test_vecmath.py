@@ -3,8 +3,11 @@ against the C library (NumPy) on dense random grids, their special values, and t
 over them compiles without a library call (so that it can vectorise).
 
 The bounds are the measured worst cases over these grids (``docs/performance.md``): exp
-1 ulp, sin / cos 2 ulp on |x| <= 1e5, atan2 3 ulp, softplus 4 ulp. A wrong coefficient,
-reduction constant or quadrant rule moves them by orders of magnitude.
+1 ulp, sin / cos 2 ulp on |x| <= 1e6 (NaN beyond), atan2 3 ulp, softplus 4 ulp. A wrong
+coefficient, reduction constant or quadrant rule moves them by orders of magnitude. Every
+check runs in a loop compiled without and with the kernels' fast-math flags: the functions
+must keep their IEEE arithmetic inside a fast-math kernel (its reassociation would undo
+the compensated reductions).
 """
 
 from __future__ import annotations
@@ -17,12 +20,12 @@ import pytest
 from numba import njit
 
 from carrier_landing import vecmath as vm
+from carrier_landing.control.capf_stage import FASTMATH
 
 N = 400_000
 
 
-@njit(error_model="numpy")
-def _evaluate(x, y, out):
+def _loop(x, y, out):
     for i in range(x.shape[0]):
         out[0, i] = vm.exp(x[i])
         out[1, i] = vm.sin(x[i])
@@ -31,11 +34,26 @@ def _evaluate(x, y, out):
         out[4, i] = vm.softplus(x[i])
 
 
+_evaluate = njit(error_model="numpy")(_loop)
+_evaluate_fastmath = njit(error_model="numpy", fastmath=FASTMATH)(_loop)
+
+
+@pytest.fixture(params=["ieee", "fastmath"], autouse=True)
+def _kernel(request):
+    """Every test of this module runs in both compiled contexts."""
+    global _active
+    _active = _evaluate if request.param == "ieee" else _evaluate_fastmath
+    yield
+
+
+_active = _evaluate
+
+
 def _compiled(x, y=None):
     x = np.ascontiguousarray(x, dtype=float)
     y = np.zeros_like(x) if y is None else np.ascontiguousarray(y, dtype=float)
     out = np.empty((5, x.size))
-    _evaluate(x, y, out)
+    _active(x, y, out)
     return dict(zip(("exp", "sin", "cos", "atan2", "softplus"), out, strict=True))
 
 
@@ -72,11 +90,12 @@ def test_exp_subnormal_and_overflow_like_the_c_library(rng):
     assert np.isnan(_compiled(np.array([np.nan]))["exp"][0])
 
 
-@pytest.mark.parametrize("scale", [1.0, 10.0, 1e3, 1e5])
+@pytest.mark.parametrize("scale", [1.0, 10.0, 1e3, 1e5, vm.SINCOS_MAX])
 def test_sin_cos_within_two_ulp(rng, scale):
     x = rng.uniform(-scale, scale, N)
     got = _compiled(x)
-    # Relative to the result where it is not tiny, and absolute (in ulps of 1) near zeros.
+    # In ulps of the result, and of 0.5 where the result is below 0.5 in magnitude (near
+    # the zeros the C library's own reduction error is absolute, not relative).
     for name, ref in (("sin", np.sin(x)), ("cos", np.cos(x))):
         err = np.abs(got[name] - ref) / np.maximum(np.spacing(np.abs(ref)), np.spacing(0.5))
         assert np.max(err) <= 2.0, name
@@ -94,6 +113,12 @@ def test_sin_cos_quadrants_and_special_values():
     np.testing.assert_array_equal(special["cos"], [1.0, 1.0, 1.0, 1.0])
     bad = _compiled(np.array([np.inf, -np.inf, np.nan]))
     assert np.all(np.isnan(bad["sin"])) and np.all(np.isnan(bad["cos"]))
+    # Beyond SINCOS_MAX the reduction is not exact: NaN, never a wrong or unbounded value.
+    limit = vm.SINCOS_MAX
+    beyond = _compiled(np.array([np.nextafter(limit, np.inf), -2 * limit, 1e22, 1e300]))
+    assert np.all(np.isnan(beyond["sin"])) and np.all(np.isnan(beyond["cos"]))
+    edge = _compiled(np.array([limit, -limit]))
+    np.testing.assert_allclose(edge["sin"], np.sin([limit, -limit]), rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize("spread", [0.0, 3.0, 10.0])
@@ -167,14 +192,12 @@ def test_reduction_constants_sum_to_pi_and_ln2():
 def test_a_loop_over_them_calls_no_library_function():
     """The compiled loop has no call to the C library's exp / sin / cos / atan2 / log1p and,
     on a machine with AVX2, is vectorised (packed double arithmetic in the assembly)."""
-    sig = _evaluate.signatures[0] if _evaluate.signatures else None
-    if sig is None:
-        _compiled(np.zeros(4))
-        sig = _evaluate.signatures[0]
-    llvm_ir = _evaluate.inspect_llvm(sig)
+    _compiled(np.zeros(4))
+    sig = _active.signatures[0]
+    llvm_ir = _active.inspect_llvm(sig)
     calls = set(re.findall(r"call [^@]*@([A-Za-z_][\w.]*)", llvm_ir))
     libm = {c for c in calls if re.match(r"(llvm\.)?(exp|sin|cos|atan2|log1p|log)(\.|$)", c)}
     assert not libm, libm
     if "+avx2" in ll.get_host_cpu_features().flatten():
-        asm = _evaluate.inspect_asm(sig)
+        asm = _active.inspect_asm(sig)
         assert len(re.findall(r"pd\s+%[yz]mm", asm)) > 50

@@ -10,17 +10,20 @@ has two implementations:
   NumPy function (``np.exp`` and so on), so the model's equations stay one piece of code
   that CasADi can trace;
 * called from a Numba kernel it is the polynomial approximation below: range reduction,
-  a polynomial, a reconstruction by selects (no branch, no call), compiled with the
-  IEEE semantics of its own (no fast-math, so the reductions are not reassociated away)
-  and forced inline into the caller's loop.
+  a polynomial, a reconstruction by selects (no branch, no call), compiled with IEEE
+  semantics of its own whatever the caller's fast-math flags (fused multiply-adds
+  allowed; no reassociation, which would undo the reductions) and forced inline into the
+  caller's loop.
 
 Every compiled kernel of the package (the plant's RK4 and the controllers' rollouts) uses
 the second form, so the plant and every model inside a controller keep evaluating the same
-numbers. The largest differences from the C library (via NumPy) measured on dense random
-grids, and asserted by ``tests/test_vecmath.py``: 1 ulp for ``exp``, 2 ulp for ``sin`` and
-``cos`` for ``|x| <= 1e5`` (beyond, the three-part reduction of ``x - k pi/2`` slowly
-loses bits; the model's angles are a few radians), 3 ulp for ``atan2`` and 4 ulp for
-``softplus``. The special values (``inf``, ``nan``, signed zeros) are the C library's.
+numbers up to these bounds. The largest differences from the C library (via NumPy)
+measured on dense random grids, in a kernel compiled with and without fast-math, and
+asserted by ``tests/test_vecmath.py``: 1 ulp for ``exp``, 2 ulp for ``sin`` and ``cos``
+on ``|x| <= 1e6`` (:data:`SINCOS_MAX`; beyond it they return NaN, where the C library
+reduces exactly: the model's angles are a few radians, and a particle with a NaN state
+gets weight 0), 3 ulp for ``atan2`` and 4 ulp for ``softplus``. The other special values
+(``inf``, ``nan``, signed zeros, subnormal and overflowing results) are the C library's.
 
 The polynomial coefficients are computed here, at import, from the functions' Taylor
 series (exp, sin, cos) or by Chebyshev interpolation of a series evaluated to full
@@ -37,12 +40,17 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic, overload, register_jitable
 
-# Compile options of a helper called inside a loop over particles (these functions, and
-# the model's, the cost's and the rollout's helpers): no Python zero-division checks (a
-# check is a branch out of the loop, which stops the vectoriser) and LLVM ``alwaysinline``
-# into the caller. No fast-math here: the compensated reductions must not be reassociated.
+# Compile options of a helper called inside a loop over particles (the model's, the cost's
+# and the rollout's helpers): no Python zero-division checks (a check is a branch out of
+# the loop, which stops the vectoriser) and LLVM ``alwaysinline`` into the caller. Such a
+# helper inherits the caller's fast-math flags.
 INLINE_OPTIONS = {"error_model": "numpy", "forceinline": True}
-_kernel = register_jitable(**INLINE_OPTIONS)
+# The functions of this module: the same, and IEEE arithmetic whatever the caller's flags
+# (fast-math's reassociation would undo the compensated reductions: sin(1e5) off by 3e4
+# ulp, exp(709.5) = inf), except fused multiply-adds: they keep the reductions exact and
+# make the polynomials cheaper (the bounds of the tests hold with and without them).
+_IEEE_OPTIONS = {**INLINE_OPTIONS, "fastmath": {"contract"}}
+_kernel = register_jitable(**_IEEE_OPTIONS)
 
 
 @intrinsic
@@ -88,13 +96,17 @@ _LN2_HI, _LN2_MID, _LN2_LO = _split(_LN2, 32)
 _INV_LN2 = float(1 / _LN2)
 _PIO2_HI, _PIO2_MID, _PIO2_LO = _split(_PI / 2, 33)
 _TWO_OVER_PI = float(2 / _PI)
+# The largest |x| of sin and cos: k = round(x 2/pi) < 2^20, so k * _PIO2_HI (33 bits) and
+# k * _PIO2_MID are exact.
+SINCOS_MAX = 1.0e6
 _PI_F = float(_PI)
 _PIO2_F = float(_PI / 2)
 _PIO4_F = float(_PI / 4)
 _TAN_PI_8 = float(Decimal(2).sqrt() - 1)
 
-# Taylor coefficients: exp r^0..r^13 (|r| <= ln2/2: the truncation is below 1e-17),
-# sin r^3..r^17 and cos r^4..r^16 (|r| <= pi/4: below 5e-17).
+# Taylor coefficients: exp r^0..r^13 (|r| <= ln2/2: the first term left out is below
+# 5e-18), sin r^3..r^17 and cos r^4..r^16 (|r| <= pi/4: below 1e-19 and 3e-18), well under
+# the rounding of the result.
 _EXP = tuple(1.0 / math.factorial(k) for k in range(14))
 _SIN = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(1, 9))
 _COS = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(2, 9))
@@ -119,8 +131,9 @@ def _atanh_correction(s):
     return sum(s**k / (2 * k + 3) for k in range(80))
 
 
-# atan on |t| <= tan(pi/8) (s <= 0.1716) and atanh on |t| <= 1/3 (s <= 1/9): the
-# interpolation error of these degrees is below 1e-17 (measured in the tests).
+# atan on |t| <= tan(pi/8) (s <= 0.1716) and atanh on |t| <= 1/3 (s <= 1/9), degrees with
+# margin: the tests bound the polynomials against their series (2e-15, mostly the rounding
+# of the conversion to the power basis) and the functions' final error.
 _ATAN = _interpolated_power_series(_atan_correction, _TAN_PI_8**2, 14)
 _ATANH = _interpolated_power_series(_atanh_correction, 1.0 / 9.0, 13)
 
@@ -187,7 +200,9 @@ def _exp_kernel(x):
 @_kernel
 def _sincos_kernel(x):
     # x = k pi/2 + r with |r| <= pi/4 (three-part pi/2), then the quadrant k mod 4 picks
-    # (sin, cos) of x among (+-sin r, +-cos r) by selects.
+    # (sin, cos) of x among (+-sin r, +-cos r) by selects. Beyond |x| = SINCOS_MAX the
+    # products k * pi/2_hi are no longer exact: NaN there (documented), not a wrong value.
+    x = x if abs(x) <= SINCOS_MAX else math.nan
     k = np.floor(x * _TWO_OVER_PI + 0.5)
     r = ((x - k * _PIO2_HI) - k * _PIO2_MID) - k * _PIO2_LO
     z = r * r
@@ -244,35 +259,35 @@ def _is_real(*args):
     return all(isinstance(a, (types.Float, types.Integer)) for a in args)
 
 
-@overload(exp, jit_options=INLINE_OPTIONS)
+@overload(exp, jit_options=_IEEE_OPTIONS)
 def _exp_overload(x):
     if _is_real(x):
         return lambda x: _exp_kernel(float(x))
     return None
 
 
-@overload(sin, jit_options=INLINE_OPTIONS)
+@overload(sin, jit_options=_IEEE_OPTIONS)
 def _sin_overload(x):
     if _is_real(x):
         return lambda x: _sincos_kernel(float(x))[0]
     return None
 
 
-@overload(cos, jit_options=INLINE_OPTIONS)
+@overload(cos, jit_options=_IEEE_OPTIONS)
 def _cos_overload(x):
     if _is_real(x):
         return lambda x: _sincos_kernel(float(x))[1]
     return None
 
 
-@overload(atan2, jit_options=INLINE_OPTIONS)
+@overload(atan2, jit_options=_IEEE_OPTIONS)
 def _atan2_overload(y, x):
     if _is_real(y, x):
         return lambda y, x: _atan2_kernel(float(y), float(x))
     return None
 
 
-@overload(softplus, jit_options=INLINE_OPTIONS)
+@overload(softplus, jit_options=_IEEE_OPTIONS)
 def _softplus_overload(z):
     if _is_real(z):
         return lambda z: _softplus_kernel(float(z))
