@@ -90,8 +90,8 @@ def test_nlp_solution_equals_the_unconstrained_optimum(horizon, control_horizon)
 
 def test_the_soft_load_limit_is_part_of_the_nlp_cost():
     """With the load-factor band tightened to [-0.5, 0.9] g the trimmed glide (n_z =
-    cos theta ~ 0.995) is penalised at every stage; the NLP optimum is the BFGS minimiser of
-    the same cost plus the penalty, and differs from the optimum without it."""
+    cos theta ~ 0.995) is penalised at every stage; the NLP optimum is the quasi-Newton
+    minimiser of the same cost plus the penalty, and differs from the optimum without it."""
     band = PROBLEM._replace(q_load=500.0, n_z_max_g=0.9)
     x0, u_prev, horizon = _start(0.5), TRIM.control(), 8
 
@@ -99,8 +99,14 @@ def test_the_soft_load_limit_is_part_of_the_nlp_cost():
         seq = np.repeat(flat.reshape(1, 2), horizon, axis=0)
         return _sequence_cost(x0, seq, u_prev, WIND[0], WIND[1], PRESET.params, problem)
 
-    best = minimize(cost, u_prev, args=(band,), method="BFGS", options={"gtol": 1e-9}).x
-    plain = minimize(cost, u_prev, args=(PROBLEM,), method="BFGS", options={"gtol": 1e-9}).x
+    # Within the actuator box, as the NLP (an unbounded line search once wandered to a
+    # throttle of 8630 where the rollout is no longer finite).
+    box = [(PROBLEM.delta_e_min, PROBLEM.delta_e_max), (PROBLEM.delta_t_min, PROBLEM.delta_t_max)]
+    options = {"gtol": 1e-10, "ftol": 1e-15}
+    best = minimize(cost, u_prev, args=(band,), method="L-BFGS-B", bounds=box, options=options).x
+    plain = minimize(
+        cost, u_prev, args=(PROBLEM,), method="L-BFGS-B", bounds=box, options=options
+    ).x
     assert np.abs(best - plain).max() > 1e-3  # the limit moves the answer
     u, info = _controller(horizon, 1, problem=band).step(_obs(x0, np.zeros(horizon + 1), WIND))
     assert info["fallback"] == 0.0

@@ -57,7 +57,7 @@ def forward_stage(s, problem, aircraft, inputs, ws, t, scales):
     elif s.parallel:
         _forward_stage_parallel(s, problem, aircraft, inputs, ws, t, scales)
     elif s.vectorised:
-        _forward_stage_vector(s, problem, aircraft, inputs, ws, t, scales, 0, n)
+        _forward_stage_vector_call(s, problem, aircraft, inputs, ws, t, scales, 0, n)
     else:
         for j in range(n):
             _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
@@ -225,6 +225,11 @@ def _cost_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, inputs):
         lanes[_LANE_PENALTY, j] = penalty
 
 
+# One compiled vectorised stage for the serial call and the parallel chunks (the same bits
+# on one core and on all: compiled twice, fast-math may contract the two differently).
+_forward_stage_vector_call = njit(error_model="numpy", fastmath=FASTMATH)(_forward_stage_vector)
+
+
 # Particles per task of the parallel vectorised stage: whole SIMD blocks, few tasks.
 _CHUNK = 8 * LANE_BLOCK
 
@@ -235,4 +240,4 @@ def _forward_stage_vector_parallel(s, problem, aircraft, inputs, ws, t, scales):
     for c in prange((n + _CHUNK - 1) // _CHUNK):
         start = c * _CHUNK
         stop = min(n, start + _CHUNK)
-        _forward_stage_vector(s, problem, aircraft, inputs, ws, t, scales, start, stop)
+        _forward_stage_vector_call(s, problem, aircraft, inputs, ws, t, scales, start, stop)
