@@ -17,30 +17,43 @@ from carrier_landing.control.capf import INFO_NAMES, CapfController
 from carrier_landing.control.interface import Controller, check_controller
 
 
+@pytest.mark.parametrize("vectorised", [False, True])
 @pytest.mark.parametrize("improved", [True, False])
-def test_serial_and_parallel_forward_stages_give_the_same_numbers(improved):
-    """The forward stage on one core and on all runs one particle body: every array of the
-    workspace and every diagnostic agree to the last bit (moves per step, jitter and
-    resampling, so that every branch of the body is taken)."""
+def test_serial_and_parallel_forward_stages_give_the_same_numbers(improved, vectorised):
+    """The forward stage on one core and on all (moves per step, jitter and resampling, so
+    that every branch is taken). The particle-by-particle path runs one compiled body on
+    both, so every array of the workspace and every diagnostic agree to the last bit. The
+    vectorised path's serial loop and parallel chunks are compiled into different callers
+    (and cached separately), where fast-math may fuse a multiply-add differently: there
+    they agree to round-off (1e-12), the integer arrays exactly."""
     kwargs = dict(
         smoother="ffbsm", threshold=0.8, seed=12, horizon=6, control_horizon=3,
         jitter=(0.01, 0.01, 0.02, 0.02, 1e-4, 1e-3), improved=improved,
     )  # fmt: skip
     serial = make_controller(150, 0.05, 2.0, parallel=False, **kwargs)
     parallel = make_controller(150, 0.05, 2.0, parallel=True, **kwargs)
+    for c in (serial, parallel):
+        c.settings = c.settings._replace(vectorised=vectorised)
     assert not serial.settings.parallel and parallel.settings.parallel
     observation = observe(start_state(2.0), np.zeros(7))
     us, info_s = serial.step(observation)
     up, info_p = parallel.step(observation)
     assert info_s["num_resamples"] > 0 and info_s["fallback"] == 0.0
-    np.testing.assert_array_equal(us, up)
     info_s.pop("solve_time_s"), info_p.pop("solve_time_s")
-    assert info_s == info_p
+    if not vectorised:
+        np.testing.assert_array_equal(us, up)
+        assert info_s == info_p
+    else:
+        np.testing.assert_allclose(us, up, rtol=0, atol=1e-12)
+        assert info_s == pytest.approx(info_p, rel=1e-9, abs=1e-12)
     for name, array in serial.workspace._asdict().items():
         other = getattr(parallel.workspace, name)
         if name == "lanes":  # the SIMD padding columns copy a chunk's first particle
             array, other = array[:, :150], other[:, :150]
-        np.testing.assert_array_equal(array, other, err_msg=name)
+        if vectorised and array.dtype.kind == "f":
+            np.testing.assert_allclose(array, other, rtol=1e-12, atol=1e-12, err_msg=name)
+        else:
+            np.testing.assert_array_equal(array, other, err_msg=name)
 
 
 def test_building_the_controller_draws_nothing_from_its_stream():

@@ -17,7 +17,10 @@ per particle:
 * otherwise particle by particle (the reference path), on one core or all.
 
 ``tests/test_capf_vector.py`` checks that the paths agree to round-off and
-``tests/test_capf_controller.py`` that serial and parallel agree to the last bit.
+``tests/test_capf_controller.py`` that serial and parallel agree: to the last bit on the
+particle-by-particle path (one compiled body), to round-off on the vectorised one (its
+serial loop and parallel chunks end up compiled into different callers, where fast-math
+may fuse a multiply-add differently).
 """
 
 from __future__ import annotations
@@ -225,8 +228,8 @@ def _cost_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, inputs):
         lanes[_LANE_PENALTY, j] = penalty
 
 
-# One compiled vectorised stage for the serial call and the parallel chunks (the same bits
-# on one core and on all: compiled twice, fast-math may contract the two differently).
+# One compiled vectorised stage for the serial call and the parallel chunks (still, each
+# cached caller embeds its own copy, so the two agree to round-off, not always bit for bit).
 _forward_stage_vector_call = njit(error_model="numpy", fastmath=FASTMATH)(_forward_stage_vector)
 
 
