@@ -150,7 +150,7 @@ def _rk4_pass(lanes, n, inputs, aircraft):
 
 @njit(fastmath=FASTMATH, error_model="numpy")
 def _cost_pass(settings, problem, aircraft, lanes, n, inputs):
-    _cost_lanes(settings, problem, aircraft, lanes, 0, n, 0.0, inputs)
+    _cost_lanes(settings, problem, aircraft, lanes, 0, n, 0.0, inputs.wind_x, inputs.wind_h)
 
 
 def test_the_model_and_cost_passes_compile_to_simd_code():

@@ -32,7 +32,12 @@ from numba import njit, prange
 from numba.extending import register_jitable
 
 from carrier_landing.aircraft.integrate import rk4_tuple
-from carrier_landing.control.capf_types import INPUTS_HARD, LANE_BLOCK, PRIOR_INCREMENTAL
+from carrier_landing.control.capf_types import (
+    INPUTS_HARD,
+    LANE_BLOCK,
+    PRIOR_INCREMENTAL,
+    whole_lane_blocks,
+)
 from carrier_landing.control.problem import project_control
 from carrier_landing.control.rollout import stage_cost_penalty, stage_transition
 from carrier_landing.vecmath import INLINE_OPTIONS
@@ -176,14 +181,15 @@ def _forward_stage_vector(s, problem, aircraft, inputs, ws, t, scales, start, st
     # Whole SIMD blocks: the columns past ``stop`` (up to a multiple of LANE_BLOCK, within
     # the padded width) copy column ``start`` and are computed and ignored, so that no
     # particle goes through the slow scalar remainder of the vector loop.
-    padded = min(lanes.shape[1], start + -(-(stop - start) // LANE_BLOCK) * LANE_BLOCK)
+    padded = min(lanes.shape[1], start + whole_lane_blocks(stop - start))
     for j in range(stop, padded):
         for r in range(_LANE_PENALTY + 1):
             lanes[r, j] = lanes[r, start]
     h = problem.dt / s.substeps
     for _ in range(s.substeps):
         _rk4_lanes(lanes, start, padded, inputs.wind_x, inputs.wind_h, aircraft, h)
-    _cost_lanes(s, problem, aircraft, lanes, start, padded, inputs.deck_prediction[t + 1], inputs)
+    deck = inputs.deck_prediction[t + 1]
+    _cost_lanes(s, problem, aircraft, lanes, start, padded, deck, inputs.wind_x, inputs.wind_h)
     for j in range(start, stop):
         nxt = (lanes[0, j], lanes[1, j], lanes[2, j], lanes[3, j], lanes[4, j], lanes[5, j])
         _record_step(
@@ -212,10 +218,9 @@ def _rk4_lanes(lanes, start, stop, wind_x, wind_h, aircraft, h):
 
 
 @register_jitable
-def _cost_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, inputs):
+def _cost_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, wind_h):
     """The stage cost and barrier penalty of particles ``start .. stop-1`` at the state
     reached (a SIMD loop over :func:`~carrier_landing.control.rollout.stage_cost_penalty`)."""
-    wind_x, wind_h = inputs.wind_x, inputs.wind_h
     for i in range(stop - start):
         j = np.uint64(start + i)  # unsigned: no negative-index wraparound (it stops SIMD)
         state = (lanes[0, j], lanes[1, j], lanes[2, j], lanes[3, j], lanes[4, j], lanes[5, j])

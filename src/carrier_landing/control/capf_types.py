@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numba.extending import register_jitable
 
 # Modes of the kernel (the integer fields of CapfSettings).
 SMOOTHER_GENEALOGY = 0
@@ -29,6 +30,13 @@ INPUTS_HARD = 1  # every move projected onto the box-and-increment set (Eq. 36)
 # Columns of the vectorised stage's ``lanes`` come in blocks of this many (a multiple of the
 # SIMD width: 4 doubles with AVX2, 8 with AVX-512).
 LANE_BLOCK = 8
+
+
+@register_jitable
+def whole_lane_blocks(count):
+    """``count`` rounded up to whole :data:`LANE_BLOCK` blocks."""
+    return -(-count // LANE_BLOCK) * LANE_BLOCK
+
 
 # The names the configuration uses for the string-valued modes.
 SMOOTHERS = {"genealogy": SMOOTHER_GENEALOGY, "ffbsm": SMOOTHER_FFBSM}
@@ -205,5 +213,5 @@ def allocate_workspace(num_particles: int, horizon: int) -> CapfWorkspace:
         indices=np.zeros(n, dtype=np.int64),
         info=np.zeros(NUM_INFO),
         control=np.zeros(2),
-        lanes=np.zeros((12, -(-n // LANE_BLOCK) * LANE_BLOCK)),
+        lanes=np.zeros((12, whole_lane_blocks(n))),
     )

@@ -37,8 +37,8 @@ def barrier_square(g, alpha, beta):
     """``phi(g)^2`` of the softplus barrier (Eq. 33), set to 0 where ``beta g < -8``.
 
     There ``phi^2 < 1.2e-7 / alpha^2`` (a change below 1e-6 in a log-weight with the default
-    ``sigma_eta``): nothing that moves a weight. (In a vectorised loop both sides are
-    computed and one selected; in a scalar loop the exponential is skipped.)
+    ``sigma_eta``): nothing that moves a weight. ``phi`` is computed for every margin and
+    0 selected below the threshold (no branch, so that a loop over particles vectorises).
     """
     phi = softplus_barrier(g, alpha, beta)
     return 0.0 if beta * g < -8.0 else phi * phi
