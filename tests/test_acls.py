@@ -11,12 +11,11 @@ import control
 import numpy as np
 import pytest
 
-import carrier_landing as cl
 from carrier_landing.aircraft.model import air_data
 from carrier_landing.aircraft.parameters import ActuatorLimits, get_preset
 from carrier_landing.aircraft.state import THETA, H, Q, U, W, X
 from carrier_landing.aircraft.trim import trim
-from carrier_landing.config import AclsConfig, ControllerConfig, named_scenario, with_overrides
+from carrier_landing.config import AclsConfig, ControllerConfig
 from carrier_landing.control.acls import AclsPid
 from carrier_landing.control.acls_design import (
     AclsSpec,
@@ -30,6 +29,7 @@ from carrier_landing.control.interface import ControllerSetup, Observation, froz
 from carrier_landing.control.linearize import E_H, Q_DEV, LoopMargins
 from carrier_landing.control.problem import build_problem, input_violation
 from carrier_landing.guidance.glide_slope import glide_slope_height
+from linear_baselines import assert_config_is_the_spec, short_approach_summary
 from loop_sweep import sweep_margins
 
 DT = 0.02
@@ -286,19 +286,12 @@ def test_the_controllers_deck_lead_is_the_designs():
 def test_the_config_section_is_the_spec():
     """``[controller.acls]`` has exactly the design's fields, with the same defaults, and
     ``ControllerConfig`` carries it."""
-    assert tuple(AclsConfig.model_fields) == AclsSpec._fields
-    assert tuple(getattr(AclsConfig(), name) for name in AclsSpec._fields) == AclsSpec()
-    assert isinstance(ControllerConfig().acls, AclsConfig)
+    assert_config_is_the_spec(AclsConfig, AclsSpec, "acls")
 
 
 @pytest.mark.parametrize("scenario", ["paper", "realistic"])
 def test_acls_lands_a_short_approach(scenario):
-    short = with_overrides(named_scenario(scenario), {"environment.wind.scale": "light",
-                                                      "initial_x_m": -300.0})  # fmt: skip
-    summary = cl.simulate(short, controller="acls-pid", seed=1).summary
-    assert summary["status"] == "landed"
-    assert summary["landing_error_m"] < 0.1
-    assert summary["hard_constraint_violation"] == 0.0
+    short_approach_summary(scenario, "acls-pid")
 
 
 def _margins(loop, gms, pms):

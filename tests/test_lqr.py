@@ -11,16 +11,16 @@ import control
 import numpy as np
 import pytest
 
-import carrier_landing as cl
 from carrier_landing.aircraft.parameters import ActuatorLimits, get_preset
 from carrier_landing.aircraft.state import THETA, H, U, W, X
 from carrier_landing.aircraft.trim import trim
-from carrier_landing.config import ControllerConfig, LqrConfig, named_scenario, with_overrides
+from carrier_landing.config import ControllerConfig, LqrConfig
 from carrier_landing.control.interface import ControllerSetup, Observation, frozen
 from carrier_landing.control.linearize import E_H
 from carrier_landing.control.lqr import Lqr, LqrSpec, design_lqr
 from carrier_landing.control.problem import build_problem, input_violation
 from carrier_landing.guidance.glide_slope import glide_slope_height
+from linear_baselines import assert_config_is_the_spec, short_approach_summary
 from loop_sweep import sweep_margins
 
 DT = 0.02
@@ -232,19 +232,12 @@ def test_the_actuator_states_follow_the_lags():
 def test_the_config_section_is_the_spec():
     """``[controller.lqr]`` has exactly the design's fields, with the same defaults, and
     ``ControllerConfig`` carries it."""
-    assert tuple(LqrConfig.model_fields) == LqrSpec._fields
-    assert tuple(getattr(LqrConfig(), name) for name in LqrSpec._fields) == LqrSpec()
-    assert isinstance(ControllerConfig().lqr, LqrConfig)
+    assert_config_is_the_spec(LqrConfig, LqrSpec, "lqr")
 
 
 @pytest.mark.parametrize("scenario", ["paper", "realistic"])
 def test_lqr_lands_a_short_approach(scenario):
-    short = with_overrides(named_scenario(scenario), {"environment.wind.scale": "light",
-                                                      "initial_x_m": -300.0})  # fmt: skip
-    summary = cl.simulate(short, controller="lqr", seed=1).summary
-    assert summary["status"] == "landed"
-    assert summary["landing_error_m"] < 0.1
-    assert summary["hard_constraint_violation"] == 0.0
+    summary = short_approach_summary(scenario, "lqr")
     assert math.isfinite(summary["loads"]["n_z_std_g"])
 
 
