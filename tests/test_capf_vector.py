@@ -26,7 +26,15 @@ from capf_oracles import (
     observe,
     start_state,
 )
-from carrier_landing.control.capf_stage import _CHUNK, FASTMATH, _cost_lanes, _rk4_lanes
+from carrier_landing.control.capf_stage import (
+    _CHUNK,
+    FASTMATH,
+    StageScales,
+    _cost_lanes,
+    _draw_moves,
+    _record_steps,
+    _rk4_lanes,
+)
 from carrier_landing.control.capf_types import LANE_BLOCK, CapfInputs
 from carrier_landing.control.rollout import barrier_sum
 
@@ -174,3 +182,32 @@ def test_the_model_and_cost_passes_compile_to_simd_code():
         if "+avx2" in ll.get_host_cpu_features().flatten():
             packed = len(re.findall(r"pd\s+%[yz]mm", compiled.inspect_asm(sig)))
             assert packed > 150, (compiled.__name__, packed)
+
+
+@njit(fastmath=FASTMATH, error_model="numpy")
+def _bookkeeping(settings, problem, inputs, ws, t, scales, n):
+    _draw_moves(settings, problem, inputs, ws, t, scales.use_jitter, 0, n)
+    _record_steps(ws, t, scales, 0, n)
+
+
+def test_the_per_particle_bookkeeping_counts_no_references():
+    """The scalar passes of the stage (the moves and the records) take each array out of
+    the workspace once, so their loops do no reference counting: an array taken out of a
+    NamedTuple inside a per-particle loop (or passed to a per-particle call) costs an
+    atomic increment and decrement per particle, a third of the step time when the stage
+    was written that way. The answers would be the same, so only the compiled code shows
+    it."""
+    c = make_controller(16, (0.02, 0.04), 2.0, jitter=(0.01,) * 6)
+    c.step(observe(start_state(1.0), np.zeros(c.horizon + 1)))
+    inputs = CapfInputs(1.0, c._state, c._last_control, c._deck, -11.0, 0.3, c._noise_u,
+                        c._noise_x, c._uniforms, c.jitter)  # fmt: skip
+    for use_jitter in (False, True):
+        scales = StageScales(1.0, 1.0, use_jitter)
+        _bookkeeping(c.settings, PROBLEM, inputs, c.workspace, 0, scales, 16)
+    for sig in _bookkeeping.signatures:
+        ir = _bookkeeping.inspect_llvm(sig)
+        functions = [f for f in ir.split("\ndefine ")[1:] if "_bookkeeping" in f[:300]]
+        # The compiled function itself, not its Python or C-callable wrappers.
+        body = [f for f in functions if "cpython" not in f[:120] and "cfunc" not in f[:120]]
+        assert len(body) == 1
+        assert "@NRT_incref" not in body[0] and "@NRT_decref" not in body[0]

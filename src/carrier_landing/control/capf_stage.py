@@ -71,75 +71,108 @@ def forward_stage(s, problem, aircraft, inputs, ws, t, scales):
             _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
 
 
+# Rows of ``workspace.lanes`` in the vectorised stage: the state (0-5), the move (6-7),
+# the parent's move (8-9), the stage cost (10) and the barrier penalty (11).
+_LANE_CONTROL = 6
+_LANE_PREVIOUS = 8
+_LANE_COST = 10
+_LANE_PENALTY = 11
+
+
 @register_jitable(**INLINE_OPTIONS)
-def _draw_move(s, problem, inputs, ws, t, j, scales):
-    """The first half of a particle's stage ``t -> t + 1``: its parent ``p``, the jittered
-    parent state into ``ws.jittered_states[t + 1, j]`` and the move ``u_t`` (drawn and
-    projected, or held) into ``ws.raw_controls`` / ``ws.controls``. Returns
-    ``(p, u_e, u_t, parent u_e, parent u_t)``."""
+def _draw_moves(s, problem, inputs, ws, t, use_jitter, start, stop):
+    """The first half of the stage ``t -> t + 1`` of particles ``start .. stop-1``: each
+    one's jittered parent state into ``ws.jittered_states[t + 1, j]``, its move ``u_t``
+    (drawn and projected, or held) into ``ws.raw_controls`` / ``ws.controls``, and the
+    state, move and parent's move into ``ws.lanes`` (the rows of :func:`_forward_stage_vector`).
+
+    One loop over a range of particles, with the arrays taken out of the workspace once: in
+    a per-particle call each array argument costs an atomic reference-count increment and
+    decrement (a third of the step time when the stage was written that way).
+    """
     X, XT, UC, UR = ws.states, ws.jittered_states, ws.controls, ws.raw_controls
+    resampled, lanes = ws.resampled, ws.lanes
     jitter, noise_x, noise_u = inputs.jitter, inputs.noise_x, inputs.noise_u
-    p = ws.resampled[t, j]
-    pu_e = UC[t, p, 0]
-    pu_t = UC[t, p, 1]
-    if scales.use_jitter:
-        for d in range(6):
-            XT[t + 1, j, d] = X[t, p, d] + jitter[d] * noise_x[t, j, d]
-    else:
-        for d in range(6):
-            XT[t + 1, j, d] = X[t, p, d]
-    if t < s.control_horizon:
-        if s.prior == PRIOR_INCREMENTAL:
-            ue = pu_e + s.sampling_std_e * noise_u[t, j, 0]
-            ut = pu_t + s.sampling_std_t * noise_u[t, j, 1]
+    move = t < s.control_horizon
+    for j in range(start, stop):
+        p = resampled[t, j]
+        pu_e = UC[t, p, 0]
+        pu_t = UC[t, p, 1]
+        if use_jitter:
+            for d in range(6):
+                XT[t + 1, j, d] = X[t, p, d] + jitter[d] * noise_x[t, j, d]
         else:
-            ue = s.prior_mean_e + s.sampling_std_e * noise_u[t, j, 0]
-            ut = s.prior_mean_t + s.sampling_std_t * noise_u[t, j, 1]
-        UR[t + 1, j, 0] = ue
-        UR[t + 1, j, 1] = ut
-        if s.input_constraints == INPUTS_HARD:
-            ue, ut = project_control(ue, ut, pu_e, pu_t, problem)
-    else:
-        ue = pu_e
-        ut = pu_t
-        UR[t + 1, j, 0] = ue
-        UR[t + 1, j, 1] = ut
-    UC[t + 1, j, 0] = ue
-    UC[t + 1, j, 1] = ut
-    return p, ue, ut, pu_e, pu_t
+            for d in range(6):
+                XT[t + 1, j, d] = X[t, p, d]
+        if move:
+            if s.prior == PRIOR_INCREMENTAL:
+                ue = pu_e + s.sampling_std_e * noise_u[t, j, 0]
+                ut = pu_t + s.sampling_std_t * noise_u[t, j, 1]
+            else:
+                ue = s.prior_mean_e + s.sampling_std_e * noise_u[t, j, 0]
+                ut = s.prior_mean_t + s.sampling_std_t * noise_u[t, j, 1]
+            UR[t + 1, j, 0] = ue
+            UR[t + 1, j, 1] = ut
+            if s.input_constraints == INPUTS_HARD:
+                ue, ut = project_control(ue, ut, pu_e, pu_t, problem)
+        else:
+            ue = pu_e
+            ut = pu_t
+            UR[t + 1, j, 0] = ue
+            UR[t + 1, j, 1] = ut
+        UC[t + 1, j, 0] = ue
+        UC[t + 1, j, 1] = ut
+        for d in range(6):
+            lanes[d, j] = XT[t + 1, j, d]
+        lanes[_LANE_CONTROL, j] = ue
+        lanes[_LANE_CONTROL + 1, j] = ut
+        lanes[_LANE_PREVIOUS, j] = pu_e
+        lanes[_LANE_PREVIOUS + 1, j] = pu_t
 
 
 @register_jitable(**INLINE_OPTIONS)
-def _record_step(ws, t, j, p, nxt, cost, penalty, scales):
-    """The second half of a particle's stage: the state reached, the path cost, the
-    genealogy and the stage's log-weight ``log w_p - J_t / lambda - penalty / (2 sigma^2)``."""
-    X = ws.states
-    for d in range(6):
-        X[t + 1, j, d] = nxt[d]
-    ws.path_costs[t + 1, j] = ws.path_costs[t, p] + cost
-    ws.parents[t + 1, j] = p
-    ws.roots[t + 1, j] = j if t == 0 else ws.roots[t, p]
-    ws.new_log_weights[j] = (
-        ws.log_weights[p] - cost * scales.inv_temperature - penalty * scales.inv_two_sigma2
-    )
+def _record_steps(ws, t, scales, start, stop):
+    """The second half of the stage of particles ``start .. stop-1``, from ``ws.lanes``
+    (the state reached, the stage cost and the penalty): the state, the path cost, the
+    genealogy and the stage's log-weight ``log w_p - J_t / lambda - penalty / (2 sigma^2)``
+    (arrays taken out of the workspace once, as in :func:`_draw_moves`)."""
+    X, costs, parents, roots = ws.states, ws.path_costs, ws.parents, ws.roots
+    resampled, lanes, lw, lw_new = ws.resampled, ws.lanes, ws.log_weights, ws.new_log_weights
+    inv_temperature, inv_two_sigma2 = scales.inv_temperature, scales.inv_two_sigma2
+    for j in range(start, stop):
+        p = resampled[t, j]
+        for d in range(6):
+            X[t + 1, j, d] = lanes[d, j]
+        cost = lanes[_LANE_COST, j]
+        costs[t + 1, j] = costs[t, p] + cost
+        parents[t + 1, j] = p
+        roots[t + 1, j] = j if t == 0 else roots[t, p]
+        lw_new[j] = lw[p] - cost * inv_temperature - lanes[_LANE_PENALTY, j] * inv_two_sigma2
 
 
 def _particle_body(s, problem, aircraft, inputs, ws, t, j, scales):
     """Move particle ``j`` from horizon step ``t`` to ``t + 1`` and weight it (the body of
-    the scalar serial and the parallel forward stage)."""
-    p, ue, ut, pu_e, pu_t = _draw_move(s, problem, inputs, ws, t, j, scales)
+    the scalar serial and the parallel forward stage): :func:`_draw_moves`, the horizon
+    step of :func:`~carrier_landing.control.rollout.stage_transition` on that one particle,
+    and :func:`_record_steps`, through column ``j`` of ``ws.lanes``."""
+    _draw_moves(s, problem, inputs, ws, t, scales.use_jitter, j, j + 1)
+    lanes = ws.lanes
     nxt, cost, penalty = stage_transition(
         s,
         problem,
         aircraft,
         ws.jittered_states[t + 1, j],
-        (ue, ut),
-        (pu_e, pu_t),
+        (lanes[_LANE_CONTROL, j], lanes[_LANE_CONTROL + 1, j]),
+        (lanes[_LANE_PREVIOUS, j], lanes[_LANE_PREVIOUS + 1, j]),
         inputs.deck_prediction[t + 1],
         inputs.wind_x,
         inputs.wind_h,
     )
-    _record_step(ws, t, j, p, nxt, cost, penalty, scales)
+    for d in range(6):
+        lanes[d, j] = nxt[d]
+    lanes[_LANE_COST, j] = cost
+    lanes[_LANE_PENALTY, j] = penalty
+    _record_steps(ws, t, scales, j, j + 1)
 
 
 # One compiled body for the serial and the parallel loop (same bits). Not inline="always":
@@ -154,14 +187,6 @@ def _forward_stage_parallel(s, problem, aircraft, inputs, ws, t, scales):
         _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
 
 
-# Rows of ``workspace.lanes`` in the vectorised stage: the state (0-5), the move (6-7),
-# the parent's move (8-9), the stage cost (10) and the barrier penalty (11).
-_LANE_CONTROL = 6
-_LANE_PREVIOUS = 8
-_LANE_COST = 10
-_LANE_PENALTY = 11
-
-
 @register_jitable
 def _forward_stage_vector(s, problem, aircraft, inputs, ws, t, scales, start, stop):
     """The forward stage of particles ``start .. stop-1`` with the model and the cost
@@ -170,14 +195,7 @@ def _forward_stage_vector(s, problem, aircraft, inputs, ws, t, scales, start, st
     particle) that LLVM turns into SIMD code: the moves (scalar: indexed by parent), each
     RK4 substep, the cost and penalty, the bookkeeping (scalar)."""
     lanes = ws.lanes
-    for j in range(start, stop):
-        p, ue, ut, pu_e, pu_t = _draw_move(s, problem, inputs, ws, t, j, scales)
-        for d in range(6):
-            lanes[d, j] = ws.jittered_states[t + 1, j, d]
-        lanes[_LANE_CONTROL, j] = ue
-        lanes[_LANE_CONTROL + 1, j] = ut
-        lanes[_LANE_PREVIOUS, j] = pu_e
-        lanes[_LANE_PREVIOUS + 1, j] = pu_t
+    _draw_moves(s, problem, inputs, ws, t, scales.use_jitter, start, stop)
     # Whole SIMD blocks: the columns past ``stop`` (up to a multiple of LANE_BLOCK, within
     # the padded width) copy column ``start`` and are computed and ignored, so that no
     # particle goes through the slow scalar remainder of the vector loop.
@@ -190,12 +208,7 @@ def _forward_stage_vector(s, problem, aircraft, inputs, ws, t, scales, start, st
         _rk4_lanes(lanes, start, padded, inputs.wind_x, inputs.wind_h, aircraft, h)
     deck = inputs.deck_prediction[t + 1]
     _cost_lanes(s, problem, aircraft, lanes, start, padded, deck, inputs.wind_x, inputs.wind_h)
-    for j in range(start, stop):
-        nxt = (lanes[0, j], lanes[1, j], lanes[2, j], lanes[3, j], lanes[4, j], lanes[5, j])
-        _record_step(
-            ws, t, j, ws.resampled[t, j], nxt, lanes[_LANE_COST, j], lanes[_LANE_PENALTY, j],
-            scales,
-        )  # fmt: skip
+    _record_steps(ws, t, scales, start, stop)
 
 
 @register_jitable
