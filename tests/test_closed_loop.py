@@ -168,3 +168,24 @@ def test_simulate_bad_input(tmp_path, args, fragment):
     assert result.exit_code == 2, result.output
     assert fragment in result.output
     assert not (tmp_path / "o").exists()
+
+
+def test_the_compiled_true_air_data_is_the_models_in_python():
+    """The loop's true air data (one compiled call) are the model's and the problem's
+    functions evaluated in Python on NumPy, to the few ulp of the compiled maths, over
+    states that put the wind on every side of the aircraft."""
+    from carrier_landing.aircraft.model import air_data, inertial_velocity
+    from carrier_landing.control.problem import state_margins
+    from carrier_landing.simulation.log import _true_air_data
+    from carrier_landing.simulation.setup import build_run
+
+    problem = build_run(ScenarioConfig(), 1).problem
+    rng = np.random.default_rng(8)
+    for _ in range(200):
+        state = np.array([-1e3, 60.0, *rng.normal([30.0, 2.0, 0.05, 0.0], [8.0, 5.0, 0.4, 0.5])])
+        wind_x, wind_h = rng.normal(0.0, 8.0, 2)
+        airspeed, alpha, _, _ = air_data(state, wind_x, wind_h)
+        expected = (airspeed, alpha, *inertial_velocity(state),
+                    max(state_margins(state, wind_x, wind_h, problem)))  # fmt: skip
+        got = _true_air_data(state, wind_x, wind_h, problem)
+        np.testing.assert_allclose(got, expected, rtol=1e-14, atol=1e-14)

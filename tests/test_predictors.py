@@ -14,6 +14,7 @@ from carrier_landing.guidance.predictors import (
     KalmanDeckPredictor,
     NoDeckPrediction,
     ParticleDeckPredictor,
+    build_predictor,
 )
 
 DT = 0.02
@@ -267,3 +268,41 @@ def test_particle_filter_draws_independent_process_noise_for_every_particle():
     assert np.all(np.abs(np.cov(z.T) - np.eye(2)) < 5 / np.sqrt(n))
     cross = np.corrcoef(z[:-1, 1], z[1:, 0])[0, 1]
     assert abs(cross) < 5 / np.sqrt(n)
+
+
+@pytest.mark.parametrize("method", ["pf", "kf", "ar", "none"])
+def test_a_series_of_updates_is_the_updates_one_by_one(method):
+    """``update_series`` (the pre-roll: the particle filter's in one compiled loop that
+    draws inside the kernel) leaves the predictor where the same observations given one
+    by one leave it: the same draws in the same order, the same state, to the last bit."""
+    model = DeckHeaveModel(wave_height_m=3.0)
+    heave, _ = simulate_deck(model, DT, 1200, np.random.default_rng(2))
+    obs = heave + 0.05 * np.random.default_rng(3).standard_normal(heave.size)
+
+    class Deck:
+        def predictor_model(self):
+            return model
+
+    one, series = (build_predictor(method, Deck(), DT, 0.05, np.random.default_rng(9), 200)
+                   for _ in range(2))  # fmt: skip
+    for z in obs:
+        one.update(z)
+    series.update_series(obs)
+    steps = 40
+    np.testing.assert_array_equal(series.predict(steps), one.predict(steps))
+    if method == "pf":
+        np.testing.assert_array_equal(series.particles, one.particles)
+        np.testing.assert_array_equal(series.weights, one.weights)
+        assert series.rng.random() == one.rng.random()  # the streams stand at the same draw
+
+
+def test_particle_filter_mean_is_the_weighted_particle_average():
+    pf = ParticleDeckPredictor(DeckHeaveModel(wave_height_m=3.0), DT, 0.05, 300,
+                               np.random.default_rng(5))  # fmt: skip
+    for z in (0.3, 0.1, -0.2):
+        pf.update(z)
+    expected = np.sum(pf.weights[:, None] * pf.particles, axis=0)
+    np.testing.assert_allclose(pf.mean, expected, rtol=1e-13, atol=1e-15)
+    a_d, _ = DeckHeaveModel(wave_height_m=3.0).discretize(DT)
+    heave = [(np.linalg.matrix_power(a_d, j) @ expected)[0] for j in range(6)]
+    np.testing.assert_allclose(pf.predict(5), heave, rtol=1e-12, atol=1e-14)

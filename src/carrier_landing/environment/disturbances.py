@@ -216,6 +216,14 @@ class _NoiseStream:
         self._pos += n
         return rows
 
+    def take_row(self) -> np.ndarray:
+        """The next row: ``take(1)[0]``."""
+        if self._pos >= self._buffer.shape[0]:
+            return self.take(1)[0]
+        row = self._buffer[self._pos]
+        self._pos += 1
+        return row
+
 
 class Environment:
     """Steady wind, Dryden turbulence, carrier air wake and deck heave of one run.
@@ -269,9 +277,9 @@ class Environment:
             float(airspeed_mps),
             self.time_s,
             self.dt,
-            self._turb.take(1)[0],
-            self._wake.take(1)[0],
-            self._deck.take(1)[0],
+            self._turb.take_row(),
+            self._wake.take_row(),
+            self._deck.take_row(),
             self._out,
         )
         self.step_index += 1

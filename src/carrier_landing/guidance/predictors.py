@@ -48,7 +48,17 @@ def _propagate_mean(a_d, mean, steps, out):
     return out
 
 
-class KalmanDeckPredictor:
+class _Predictor:
+    """What every predictor shares: :meth:`update_series`."""
+
+    def update_series(self, observations: np.ndarray) -> None:
+        """:meth:`update` with each of ``observations`` in turn (the pre-roll: the ship
+        watched before the approach)."""
+        for z in observations:
+            self.update(float(z))
+
+
+class KalmanDeckPredictor(_Predictor):
     """Kalman filter on the exactly discretised heave model."""
 
     name = "kf"
@@ -116,7 +126,7 @@ def _pf_update(particles, weights, a_d, l_d, noise, observation, obs_var, unifor
             weights[i] = 1.0 / n
 
 
-class ParticleDeckPredictor:
+class ParticleDeckPredictor(_Predictor):
     """Bootstrap particle filter on the heave model (the paper's predictor)."""
 
     name = "pf"
@@ -156,16 +166,65 @@ class ParticleDeckPredictor:
             self._tmp,
         )
 
+    def update_series(self, observations: np.ndarray) -> None:
+        """:meth:`update` with each of ``observations`` in turn, in one compiled loop
+        (the same draws and the same state as the calls one by one)."""
+        _pf_series(
+            self.particles,
+            self.weights,
+            self.a_d,
+            self.l_d,
+            self._noise,
+            np.ascontiguousarray(observations, dtype=float),
+            self.obs_var,
+            self.rng,
+            self._idx,
+            self._tmp,
+        )
+
     @property
     def mean(self) -> np.ndarray:
-        return self.weights @ self.particles
+        return _weighted_mean(self.weights, self.particles, np.empty(self.particles.shape[1]))
 
     def predict(self, steps: int, out: np.ndarray | None = None) -> np.ndarray:
         out = np.empty(steps + 1) if out is None else out
-        return _propagate_mean(self.a_d, self.mean, steps, out)
+        return _pf_predict(self.weights, self.particles, self.a_d, steps, out)
 
 
-class AutoregressiveDeckPredictor:
+@njit(cache=True, error_model="numpy")
+def _pf_series(particles, weights, a_d, l_d, noise, observations, obs_var, rng, idx, tmp):
+    """The deck particle filter's updates with ``observations`` in turn, the draws made
+    from ``rng`` inside the kernel as :meth:`ParticleDeckPredictor.update` makes them: the
+    propagation noise row by row (the order of ``rng.standard_normal(out=noise)``), then
+    the resampling uniform (Numba's Generator methods give NumPy's numbers). Passing a
+    Generator to a compiled function costs ~15 us, so the per-step update draws in NumPy."""
+    for k in range(observations.shape[0]):
+        for i in range(noise.shape[0]):
+            for c in range(noise.shape[1]):
+                noise[i, c] = rng.standard_normal()
+        uniform = rng.random()
+        _pf_update(particles, weights, a_d, l_d, noise, observations[k], obs_var, uniform,
+                   idx, tmp)  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _weighted_mean(weights, particles, out):
+    """``sum_i w_i x_i`` (summed in particle order)."""
+    for c in range(particles.shape[1]):
+        acc = 0.0
+        for i in range(particles.shape[0]):
+            acc += weights[i] * particles[i, c]
+        out[c] = acc
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _pf_predict(weights, particles, a_d, steps, out):
+    mean = _weighted_mean(weights, particles, np.empty(particles.shape[1]))
+    return _propagate_mean(a_d, mean, steps, out)
+
+
+class AutoregressiveDeckPredictor(_Predictor):
     """Least-squares AR(p) predictor on decimated observations.
 
     Observations are kept for ``window_s``; every ``step_s`` seconds they are decimated
@@ -237,7 +296,7 @@ class AutoregressiveDeckPredictor:
         return out
 
 
-class NoDeckPrediction:
+class NoDeckPrediction(_Predictor):
     """Assumes a still deck at its mean level (no deck-motion compensation)."""
 
     name = "none"

@@ -69,12 +69,13 @@ def saturate(command, applied: np.ndarray, limits) -> tuple[np.ndarray, bool, bo
     ``invalid``: a channel was not a finite number (it holds ``applied``); ``saturated``:
     the actuator limited a finite command.
     """
-    cmd = [
-        float(applied[i]) if not math.isfinite(command[i]) else float(command[i]) for i in (0, 1)
-    ]
-    invalid = bool(cmd[0] != command[0] or cmd[1] != command[1])
-    de, dt = project_control(cmd[0], cmd[1], applied[0], applied[1], limits)
-    saturated = bool(de != cmd[0] or dt != cmd[1])
+    c_e, c_t = float(command[0]), float(command[1])
+    a_e, a_t = float(applied[0]), float(applied[1])
+    cmd_e = c_e if math.isfinite(c_e) else a_e
+    cmd_t = c_t if math.isfinite(c_t) else a_t
+    invalid = cmd_e != c_e or cmd_t != c_t
+    de, dt = project_control(cmd_e, cmd_t, a_e, a_t, limits)
+    saturated = de != cmd_e or dt != cmd_t
     return np.array([de, dt]), invalid, saturated
 
 

@@ -11,6 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
+from numba import njit
 
 from carrier_landing.aircraft.model import (
     air_data,
@@ -65,29 +66,26 @@ class Truth(NamedTuple):
     state_margin_max: float
 
 
+@njit(cache=True, error_model="numpy")
+def _true_air_data(state, wind_x, wind_h, problem):
+    """``(airspeed, alpha, x_dot, h_dot, largest state margin)`` at the true state and
+    wind (one compiled call of the model's and the problem's own functions)."""
+    airspeed, alpha, _, _ = air_data(state, wind_x, wind_h)
+    x_dot, h_dot = inertial_velocity(state)
+    return airspeed, alpha, x_dot, h_dot, max(state_margins(state, wind_x, wind_h, problem))
+
+
 def observe_truth(run, state: np.ndarray, airspeed_mps: float) -> Truth:
     """Step the environment at the aircraft's position and evaluate the true air data."""
     dist = run.environment.step(state[X], state[H], airspeed_mps)
-    wind_x = dist[COL["wind_u_mps"]]
-    wind_h = -dist[COL["wind_w_mps"]]
-    deck = dist[COL["deck_heave_m"]]
-    deck_rate = dist[COL["deck_heave_rate_mps"]]
-    airspeed, alpha, _, _ = air_data(state, wind_x, wind_h)
-    x_dot, h_dot = inertial_velocity(state)
-    return Truth(
-        wind_x,
-        wind_h,
-        deck,
-        deck_rate,
-        airspeed,
-        alpha,
-        x_dot,
-        h_dot,
-        state[THETA],
-        state[H] - deck,
-        h_dot - deck_rate,
-        max(state_margins(state, wind_x, wind_h, run.problem)),
-    )
+    wind_x = float(dist[COL["wind_u_mps"]])
+    wind_h = -float(dist[COL["wind_w_mps"]])
+    deck = float(dist[COL["deck_heave_m"]])
+    deck_rate = float(dist[COL["deck_heave_rate_mps"]])
+    airspeed, alpha, x_dot, h_dot, margin = _true_air_data(state, wind_x, wind_h, run.problem)
+    theta, h = state[THETA], state[H]
+    return Truth(wind_x, wind_h, deck, deck_rate, airspeed, alpha, x_dot, h_dot, theta,
+                 h - deck, h_dot - deck_rate, margin)  # fmt: skip
 
 
 class StepLog:

@@ -130,7 +130,7 @@ class Flight:
         if k > run.max_steps:
             self.status = Status.TIMEOUT
             return None
-        if not np.all(np.isfinite(state)):
+        if not all(map(math.isfinite, state.tolist())):
             self.status = Status.DIVERGED
             return None
         truth = self._truth = observe_truth(run, state, self.airspeed)
@@ -216,6 +216,15 @@ def _info_value(key, value) -> float:
         raise TypeError(f"info[{key!r}] must be a number; got {value!r}") from None
 
 
+def _info_floats(info) -> dict[str, float]:
+    """A controller's ``info`` as a dict of floats (a clear error naming a value that is
+    not a number)."""
+    try:
+        return {key: float(value) for key, value in dict(info).items()}
+    except (TypeError, ValueError):
+        return {key: _info_value(key, value) for key, value in dict(info).items()}
+
+
 def _command(controller, obs: Observation):
     """The controller's step, timed: ``(command, info, seconds)`` or the error message."""
     start = time.perf_counter()
@@ -224,7 +233,7 @@ def _command(controller, obs: Observation):
         command = np.asarray(command, dtype=float)
         if command.shape != (2,):
             raise ValueError(f"step must return 2 controls (delta_e, delta_t); got {command!r}")
-        info = {key: _info_value(key, value) for key, value in dict(info).items()}
+        info = _info_floats(info)
     except Exception as exc:  # noqa: BLE001 - a controller's failure ends the run, not the caller
         return f"{type(exc).__name__}: {exc}"
     return command, info, time.perf_counter() - start

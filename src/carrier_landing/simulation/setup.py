@@ -191,8 +191,7 @@ def _predictor(scenario: ScenarioConfig, env, sensors: Sensors, rng: np.random.G
         p.ar_step_s,
         p.ar_window_s,
     )
-    for z in sensors.deck_series(env.advance_deck(int(round(p.preroll_s / dt)))):
-        predictor.update(z)
+    predictor.update_series(sensors.deck_series(env.advance_deck(int(round(p.preroll_s / dt)))))
     return predictor
 
 
