@@ -67,6 +67,14 @@ class Truth(NamedTuple):
 
 
 @njit(cache=True, error_model="numpy")
+def true_airspeed(state, wind_x, wind_h):
+    """The true airspeed, in the compiled arithmetic of :func:`_true_air_data` (the truth
+    preview steps its copy of the environment with it, so that it meets the numbers the
+    loop meets, to the last bit)."""
+    return air_data(state, wind_x, wind_h)[0]
+
+
+@njit(cache=True, error_model="numpy")
 def _true_air_data(state, wind_x, wind_h, problem):
     """``(airspeed, alpha, x_dot, h_dot, largest state margin)`` at the true state and
     wind (one compiled call of the model's and the problem's own functions)."""

@@ -32,11 +32,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from carrier_landing.aircraft.model import air_data, inertial_velocity
+from carrier_landing.aircraft.model import inertial_velocity
 from carrier_landing.aircraft.state import H, X
 from carrier_landing.control.interface import frozen
 from carrier_landing.environment.disturbances import COL
 from carrier_landing.guidance.deck_compensation import DeckCompensation, compensation_weights
+from carrier_landing.simulation.log import true_airspeed
 
 
 class Preview(NamedTuple):
@@ -136,7 +137,7 @@ class TruthPreview:
                 out = future.step(path[j, X], path[j, H], airspeed)
                 deck[j + 1] = out[COL["deck_heave_m"]]
                 wind[j + 1] = out[COL["wind_u_mps"]], -out[COL["wind_w_mps"]]
-                airspeed = air_data(path[j], wind[j + 1, 0], wind[j + 1, 1])[0]
+                airspeed = true_airspeed(path[j], wind[j + 1, 0], wind[j + 1, 1])
         x_dot, _ = inertial_velocity(self._state)
         weights = compensation_weights(self._schedule, self._state[X], x_dot, self._dt, steps)
         return Preview(self._step, self._state, frozen(deck), frozen(weights * deck), frozen(wind))
