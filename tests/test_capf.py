@@ -355,6 +355,32 @@ def test_every_weight_and_diagnostic_against_direct_rollouts():
     assert info["num_resamples"] == 0
 
 
+def test_path_costs_follow_the_genealogy_through_resampling():
+    """Resampling at every step: each final particle's path cost is the direct rollout of
+    the one held move of its root (a particle's path is deterministic given that move), so
+    the recorded costs must follow the parents through every resampling; the expected and
+    best costs are then those of the rolled-out paths."""
+    from capf_oracles import held_move_sums
+
+    x0, deck = start_state(1.0), np.zeros(9)
+    c = _narrow_box_controller(200, 20.0, 1.0)
+    _, info = c.step(observe(x0, deck))
+    ws = c.workspace
+    assert info["num_resamples"] == 7
+    roots = ws.roots[8]
+    assert len(np.unique(roots)) < 100  # the resampling copied and dropped paths
+    moves = ws.controls[1]
+    rolled = {
+        r: held_move_sums(x0, moves[r, 0], moves[r, 1], TRIM.control(), deck, WIND[0],
+                          WIND[1], PRESET.params, PROBLEM, 8, 10, 10)[0]
+        for r in np.unique(roots)
+    }  # fmt: skip
+    expected = np.array([rolled[r] for r in roots])
+    np.testing.assert_allclose(ws.path_costs[8], expected, rtol=1e-10)
+    assert info["expected_cost"] == pytest.approx(np.sum(ws.weights[8] * expected), rel=1e-9)
+    assert info["best_cost"] == pytest.approx(expected.min(), rel=1e-10)
+
+
 def test_ess_diagnostics_with_resampling_at_every_step():
     """Resampling at every step: the stage ESS is that of each stage's normalised weights,
     the first-move ESS that of the smoothed weights (far smaller: the genealogy collapses)."""

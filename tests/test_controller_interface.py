@@ -507,3 +507,16 @@ def test_store_file_names_keep_any_controller_name(tmp_path):
     assert store.done() == {("paper", n, "light", i) for i, n in enumerate(names)}
     assert not store.discarded
     assert sorted(store.read_all()["controller"]) == sorted(names)
+
+
+def test_info_given_as_pairs_with_a_word_is_refused_by_name():
+    """The loop's conversion of ``info`` reads it once (a one-shot iterable of pairs is
+    not used up before the error names the bad value)."""
+    from carrier_landing.simulation.loop import _info_floats
+
+    assert _info_floats(iter([("calls", 2), ("ess", np.float32(3.5))])) == {
+        "calls": 2.0,
+        "ess": 3.5,
+    }
+    with pytest.raises(TypeError, match=r"info\['calls'\] must be a number; got 'many'"):
+        _info_floats(iter([("ess", 1.0), ("calls", "many")]))

@@ -151,8 +151,9 @@ def test_touching_the_deck_during_the_climb_out_crashes(fly_from):
     assert plain["touchdown_dispersion_m"] == pytest.approx(-10.0 + (10.0 * TAN - 0.45) / TAN)
 
 
-def test_a_non_finite_state_diverges(fly_from):
-    t = fly_from(h=np.nan)
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+def test_a_non_finite_state_diverges(fly_from, value):
+    t = fly_from(h=value)
     assert t.summary["status"] == "diverged"
     assert len(t.data) == 0  # checked before the first step is recorded
 
@@ -162,6 +163,9 @@ def test_a_non_finite_control_channel_holds_its_last_value_and_is_counted(fly_fr
     t = fly_from(StubController([np.nan, 0.9]))
     s, d = t.summary, t.data
     assert s["invalid_controls"] == s["num_steps"] - 1  # every step but the terminal row
+    # Held, not limited: an invalid channel is not counted as saturated (the elevator's
+    # trim and the throttle's 0.9 are inside the limits and the increments).
+    assert s["saturated_controls"] == 0
     assert np.isnan(d["delta_e_cmd_rad"].iloc[0])
     assert d["delta_e_rad"].nunique() == 1  # trim held
     assert d["delta_t"].iloc[-2] == pytest.approx(0.9)

@@ -1,12 +1,12 @@
 """The forward stage of the CAPF kernel (step 2 of :mod:`.capf_kernel`): every particle
 moved from horizon step ``t`` to ``t + 1`` and weighted.
 
-One particle's stage is :func:`_draw_move` (the parent, the jittered parent state, the move
-drawn and projected, or held), the horizon step of
+One particle's stage is :func:`_draw_moves` (the parent, the jittered parent state, the
+move drawn and projected, or held), the horizon step of
 :func:`~carrier_landing.control.rollout.stage_transition` (RK4 of the one model, the stage
-cost and the barrier penalty) and :func:`_record_step` (the state, path cost, genealogy and
-log-weight). :func:`forward_stage` runs it in one of three ways, with the same arithmetic
-per particle:
+cost and the barrier penalty) and :func:`_record_steps` (the state, path cost, genealogy
+and log-weight); the first and the last run over a range of particles.
+:func:`forward_stage` runs it in one of three ways, with the same arithmetic per particle:
 
 * ``settings.vectorised`` (the default): in passes over ``workspace.lanes``, one row per
   quantity and one column per particle: the moves (a scalar loop, indexed by parent), each

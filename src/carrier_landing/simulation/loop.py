@@ -219,10 +219,11 @@ def _info_value(key, value) -> float:
 def _info_floats(info) -> dict[str, float]:
     """A controller's ``info`` as a dict of floats (a clear error naming a value that is
     not a number)."""
+    info = dict(info)  # once: ``info`` may be a one-shot iterable of pairs
     try:
-        return {key: float(value) for key, value in dict(info).items()}
+        return {key: float(value) for key, value in info.items()}
     except (TypeError, ValueError):
-        return {key: _info_value(key, value) for key, value in dict(info).items()}
+        return {key: _info_value(key, value) for key, value in info.items()}
 
 
 def _command(controller, obs: Observation):
