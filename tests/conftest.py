@@ -1,10 +1,27 @@
-"""Shared fixtures."""
+"""Shared fixtures; and each pytest-xdist worker's own Numba cache.
+
+Processes that compile different signatures of one cached function at the same time can
+leave Numba's cache index naming another signature's code, and a later process that loads
+it crashes (seen on clean clones: segmentation faults in the CLI and Dask subprocesses of
+the campaign tests). So each xdist worker, and every subprocess it starts, compiles into a
+cache of its own under ``.pytest_cache`` (set before Numba is imported).
+"""
 
 from __future__ import annotations
 
-import pytest
+import os
+from pathlib import Path
 
-from carrier_landing.config import ScenarioConfig, with_overrides
+if os.environ.get("PYTEST_XDIST_WORKER") and "NUMBA_CACHE_DIR" not in os.environ:
+    os.environ["NUMBA_CACHE_DIR"] = str(
+        Path(__file__).resolve().parents[1]
+        / ".pytest_cache"
+        / f"numba-{os.environ['PYTEST_XDIST_WORKER']}"
+    )
+
+import pytest  # noqa: E402
+
+from carrier_landing.config import ScenarioConfig, with_overrides  # noqa: E402
 
 
 @pytest.fixture

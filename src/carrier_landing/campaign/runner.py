@@ -41,7 +41,7 @@ import numpy as np
 from carrier_landing.config import parse_scenario
 from carrier_landing.environment.wind import WIND_SCALES
 from carrier_landing.errors import ConfigError
-from carrier_landing.simulation.loop import simulate
+from carrier_landing.simulation.loop import simulate, warm_up
 from carrier_landing.simulation.schema import Status, flatten_summary
 from carrier_landing.simulation.setup import build_run
 
@@ -67,7 +67,9 @@ def check_setup(scenarios: dict[str, dict], controllers: list[str], winds: list[
     """Build every run the campaign will fly, once per scenario, wind and controller
     (``scenarios``: name -> the scenario's data), with the function the runs use
     (:func:`~carrier_landing.simulation.setup.build_run`), so a configuration error is
-    found before the first run.
+    found before the first run; and fly its first steps
+    (:func:`~carrier_landing.simulation.loop.warm_up`), so that every kernel is compiled
+    and cached here, one signature at a time, before any worker starts.
 
     Only the package's own errors are expected here; anything else is a bug and is
     raised as it is.
@@ -81,7 +83,7 @@ def check_setup(scenarios: dict[str, dict], controllers: list[str], winds: list[
         for wind in winds:
             scenario = scenario_for_wind(scenario_data, wind)
             for controller in controllers:
-                build_run(scenario, 0, controller)
+                warm_up(build_run(scenario, 0, controller))
 
 
 def run_one(scenario_data: dict, controller: str, wind: str, run: int, base_seed: int) -> dict:

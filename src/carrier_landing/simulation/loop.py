@@ -256,6 +256,27 @@ def fly(run: Run, progress: Callable[[float], None] | None = None) -> Trajectory
     return flight.result()
 
 
+def warm_up(run: Run, steps: int = 2) -> None:
+    """Fly the first ``steps`` steps of ``run`` and discard them: every compiled kernel a
+    run calls is then compiled, or loaded from Numba's on-disk cache, in this process.
+
+    A campaign does this in the client for each of its settings before any worker starts,
+    so that the workers only read the cache: processes that compile different signatures
+    of one function at the same time can leave a cache index that names another
+    signature's code (a crash when a later process loads it).
+    """
+    flight = Flight(run)
+    run.controller.reset(flight.applied.copy())
+    for _ in range(steps):
+        obs = flight.observe()
+        if obs is None:
+            break
+        result = _command(run.controller, obs)
+        if isinstance(result, str):
+            break
+        flight.apply(*result)
+
+
 def _summary(run: Run, status: Status, data, touchdown, solve_times, count: _Counters) -> dict:
     plan = run.waveoff
     fields = {
