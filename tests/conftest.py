@@ -1,9 +1,9 @@
 """Shared fixtures; and each pytest-xdist worker's own Numba cache.
 
-Processes that compile different signatures of one cached function at the same time can
-leave Numba's cache index naming another signature's code, and a later process that loads
-it crashes (seen on clean clones: segmentation faults in the CLI and Dask subprocesses of
-the campaign tests). So each xdist worker, and every subprocess it starts, compiles into a
+Processes that fill an empty Numba cache at the same time have crashed later loaders here
+(clean clones: segmentation faults in the CLI and Dask subprocesses of the campaign tests,
+at the first call of the cached CAPF kernel; the mechanism was not pinned down). So each
+xdist worker, and every subprocess it starts, compiles into a
 cache of its own under ``.pytest_cache`` (set before Numba is imported).
 """
 

@@ -189,3 +189,26 @@ def test_the_compiled_true_air_data_is_the_models_in_python():
                     max(state_margins(state, wind_x, wind_h, problem)))  # fmt: skip
         got = _true_air_data(state, wind_x, wind_h, problem)
         np.testing.assert_allclose(got, expected, rtol=1e-14, atol=1e-14)
+
+
+def test_warm_up_flies_the_first_steps_and_leaves_no_trace():
+    """``warm_up`` (a campaign's client compiles every kernel before its workers start)
+    asks the controller for exactly ``steps`` commands and flies them; a run built after
+    it from the same seed flies as if it had never happened."""
+    from carrier_landing.control.hold import HoldTrim
+    from carrier_landing.simulation.loop import warm_up
+    from carrier_landing.simulation.setup import build_run
+
+    calls = []
+
+    class Counting(HoldTrim):
+        def step(self, observation):
+            calls.append(observation.step)
+            return super().step(observation)
+
+    scenario = with_overrides(ScenarioConfig(), {"environment.wind.scale": "light"})
+    before = simulate(scenario, 3, "hold-trim")
+    warm_up(build_run(scenario, 3, Counting), steps=3)
+    assert calls == [0, 1, 2]
+    after = simulate(scenario, 3, "hold-trim")
+    pd.testing.assert_frame_equal(before.data, after.data)

@@ -22,7 +22,9 @@ Errors: :func:`check_setup` builds, in the client and before the first run, what
 run needs (the scenario of each wind, the trim within the actuator limits, the problem,
 the environment with its air-wake table, the deck predictor and each controller), so a
 configuration error is one :class:`~carrier_landing.errors.ConfigError` before anything is
-written. Inside a run nothing raises: an unexpected exception becomes the status
+written; it also flies the first steps of each, so every kernel is compiled and cached in
+the client before a worker starts (workers that fill an empty Numba cache at the same time
+can corrupt it). Inside a run nothing raises: an unexpected exception becomes the status
 ``error`` with ``"<type>: <message>"`` in the ``error`` field and the traceback in
 ``traceback``, and the campaign goes on.
 """

@@ -261,9 +261,8 @@ def warm_up(run: Run, steps: int = 2) -> None:
     run calls is then compiled, or loaded from Numba's on-disk cache, in this process.
 
     A campaign does this in the client for each of its settings before any worker starts,
-    so that the workers only read the cache: processes that compile different signatures
-    of one function at the same time can leave a cache index that names another
-    signature's code (a crash when a later process loads it).
+    so that the workers only read the cache (processes that filled an empty cache at the
+    same time have crashed later loaders: ``docs/performance.md``).
     """
     flight = Flight(run)
     run.controller.reset(flight.applied.copy())
