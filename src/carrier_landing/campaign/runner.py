@@ -23,10 +23,10 @@ run needs (the scenario of each wind, the trim within the actuator limits, the p
 the environment with its air-wake table, the deck predictor and each controller), so a
 configuration error is one :class:`~carrier_landing.errors.ConfigError` before anything is
 written; it also flies the first steps of each, so every kernel is compiled and cached in
-the client before a worker starts (workers that fill an empty Numba cache at the same time
-can corrupt it). Inside a run nothing raises: an unexpected exception becomes the status
-``error`` with ``"<type>: <message>"`` in the ``error`` field and the traceback in
-``traceback``, and the campaign goes on.
+the client before a worker starts (processes that filled an empty Numba cache at the same
+time have crashed later loaders: ``docs/performance.md``). Inside a run nothing raises:
+an unexpected exception becomes the status ``error`` with ``"<type>: <message>"`` in the
+``error`` field and the traceback in ``traceback``, and the campaign goes on.
 """
 
 from __future__ import annotations

@@ -240,19 +240,26 @@ def _command(controller, obs: Observation):
     return command, info, time.perf_counter() - start
 
 
-def fly(run: Run, progress: Callable[[float], None] | None = None) -> Trajectory:
-    """Fly ``run`` with its controller until it ends; ``progress`` gets the fraction of
-    the approach flown after every step."""
-    flight = Flight(run)
+def _drive(flight: Flight, run: Run, steps: int | None = None, progress=None) -> None:
+    """Fly ``flight`` with the run's controller until it ends, or for ``steps`` steps."""
     run.controller.reset(flight.applied.copy())
-    while (obs := flight.observe()) is not None:
+    flown = 0
+    while (steps is None or flown < steps) and (obs := flight.observe()) is not None:
         result = _command(run.controller, obs)
         if isinstance(result, str):
             flight.fail(result)
             break
         flight.apply(*result)
+        flown += 1
         if progress is not None:
             progress(flight.progress())
+
+
+def fly(run: Run, progress: Callable[[float], None] | None = None) -> Trajectory:
+    """Fly ``run`` with its controller until it ends; ``progress`` gets the fraction of
+    the approach flown after every step."""
+    flight = Flight(run)
+    _drive(flight, run, progress=progress)
     return flight.result()
 
 
@@ -264,16 +271,7 @@ def warm_up(run: Run, steps: int = 2) -> None:
     so that the workers only read the cache (processes that filled an empty cache at the
     same time have crashed later loaders: ``docs/performance.md``).
     """
-    flight = Flight(run)
-    run.controller.reset(flight.applied.copy())
-    for _ in range(steps):
-        obs = flight.observe()
-        if obs is None:
-            break
-        result = _command(run.controller, obs)
-        if isinstance(result, str):
-            break
-        flight.apply(*result)
+    _drive(Flight(run), run, steps)
 
 
 def _summary(run: Run, status: Status, data, touchdown, solve_times, count: _Counters) -> dict:
