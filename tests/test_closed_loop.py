@@ -176,7 +176,7 @@ def test_the_compiled_true_air_data_is_the_models_in_python():
     states that put the wind on every side of the aircraft."""
     from carrier_landing.aircraft.model import air_data, inertial_velocity
     from carrier_landing.control.problem import state_margins
-    from carrier_landing.simulation.log import _true_air_data
+    from carrier_landing.simulation.log import true_air_data
     from carrier_landing.simulation.setup import build_run
 
     problem = build_run(ScenarioConfig(), 1).problem
@@ -187,7 +187,7 @@ def test_the_compiled_true_air_data_is_the_models_in_python():
         airspeed, alpha, _, _ = air_data(state, wind_x, wind_h)
         expected = (airspeed, alpha, *inertial_velocity(state),
                     max(state_margins(state, wind_x, wind_h, problem)))  # fmt: skip
-        got = _true_air_data(state, wind_x, wind_h, problem)
+        got = true_air_data(state, wind_x, wind_h, problem)
         np.testing.assert_allclose(got, expected, rtol=1e-14, atol=1e-14)
 
 

@@ -7,6 +7,7 @@ gives the same numbers wherever a run is flown.
 
 from __future__ import annotations
 
+import os
 import shutil
 import socket
 import subprocess
@@ -34,9 +35,12 @@ def _free_port() -> int:
 
 
 def _dask(*args: str, cwd: Path) -> subprocess.Popen:
+    """A ``dask`` command as the recipe of ``docs/performance.md`` starts it (the workers
+    without Dask's profiler, as the local cluster's run)."""
     dask = shutil.which("dask", path=str(BIN)) or "dask"
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"}
     return subprocess.Popen(
-        [dask, *args], cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        [dask, *args], cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
     )
 
 

@@ -119,6 +119,12 @@ def importable_paths() -> list[str]:
 
 Task = tuple[str, str, str, int]  # scenario, controller, wind, run
 
+# The local cluster's workers run without Dask's statistical profiler: it samples the
+# running thread's Python stack every 10 ms, which cost a landing 10-15 % on one worker
+# (``docs/performance.md``). Workers started by hand get the same with the environment
+# variable ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False`` (the cluster recipe there).
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+
 
 def run_chunk(
     scenarios: dict[str, dict],
@@ -167,20 +173,23 @@ def execute(
         for s, c, w, r in tasks:
             on_result(run_one(scenarios[s], c, w, r, base_seed))
         return
+    import dask
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
     if scheduler is not None:
         client = connect(scheduler)
     else:
-        cluster = LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=":0",
-            silence_logs=logging.ERROR,
-        )
+        # WORKER_CONFIG reaches the worker processes through their nannies.
+        with dask.config.set(WORKER_CONFIG):
+            cluster = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=":0",
+                silence_logs=logging.ERROR,
+            )
         client = Client(cluster)
     try:
         n_workers = max(1, len(client.scheduler_info().get("workers", {})) or workers or 1)

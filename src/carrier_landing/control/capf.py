@@ -39,9 +39,9 @@ from __future__ import annotations
 
 import time
 
-import numba
 import numpy as np
 
+from carrier_landing.compiled import entry_point
 from carrier_landing.control.capf_kernel import capf_kernel, resampling_stages
 from carrier_landing.control.capf_types import (
     INFO_NAMES,
@@ -206,10 +206,8 @@ class CapfController:
             jitter=np.zeros(6),
         )
         capf_kernel(scratch, p, self.aircraft, inputs, allocate_workspace(2, 1))
-        # The compiled function of these argument types, called without the dispatcher's
-        # type resolution of the NamedTuples (~10 us per call).
-        args = (scratch, p, self.aircraft, inputs, self.workspace)
-        self._kernel = capf_kernel.overloads[tuple(map(numba.typeof, args))].entry_point
+        # Called without the dispatcher's type resolution of the NamedTuples (~10 us).
+        self._kernel = entry_point(capf_kernel, scratch, p, self.aircraft, inputs, self.workspace)
 
     def reset(self, initial_control: np.ndarray) -> None:
         """Start a run: the temperature goes back to its initial value (the previous

@@ -25,6 +25,7 @@ import time
 
 import numpy as np
 
+from carrier_landing.compiled import entry_point
 from carrier_landing.control.capf import PARALLEL_MIN_PARTICLES, adapt_temperature
 from carrier_landing.control.interface import ControllerSetup, Observation, copy_observation
 from carrier_landing.control.mppi_kernel import (
@@ -141,6 +142,8 @@ class MppiController:
         )
         scratch = self.settings._replace(num_samples=2, horizon=1)
         mppi_kernel(scratch, p, self.aircraft, inputs, allocate_mppi_workspace(2, 1))
+        # Called without the dispatcher's type resolution of the NamedTuples.
+        self._kernel = entry_point(mppi_kernel, scratch, p, self.aircraft, inputs, self.workspace)
 
     def reset(self, initial_control: np.ndarray) -> None:
         """Start a run: the nominal sequence holds ``initial_control`` at every step, so do
@@ -172,7 +175,7 @@ class MppiController:
             nominal=self.nominal,
             noise=self._noise,
         )
-        mppi_kernel(self.settings, self.problem, self.aircraft, inputs, self.workspace)
+        self._kernel(self.settings, self.problem, self.aircraft, inputs, self.workspace)
         control = self.workspace.control.copy()
         info = dict(zip(MPPI_INFO_NAMES, self.workspace.info.tolist(), strict=True))
         info["hard_violation"] = input_violation(control, self._last_control, self.problem)

@@ -22,6 +22,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from carrier_landing.compiled import entry_point
 from carrier_landing.environment.airwake import (
     AirwakeParams,
     AirwakeTable,
@@ -256,6 +257,13 @@ class Environment:
         self._deck = _NoiseStream(streams.deck, self._deck_kernel.noise_width)
         self._out = np.zeros(NUM_COLUMNS)
         self.step_index = 0
+        # environment_step for this run's types, called without the dispatcher's type
+        # resolution (its NamedTuple arguments cost ~5 us a step): compiled.entry_point.
+        self._step = entry_point(
+            environment_step, wind, airwake, self._table, self._deck_kernel, self._state,
+            0.0, 0.0, 0.0, 0.0, self.dt, np.zeros(5), np.zeros(3),
+            np.zeros(self._deck_kernel.noise_width), self._out,
+        )  # fmt: skip
 
     @property
     def time_s(self) -> float:
@@ -266,7 +274,7 @@ class Environment:
 
         Returns a view of an internal array (columns :data:`COLUMNS`); copy it to keep it.
         """
-        environment_step(
+        self._step(
             self.wind,
             self.airwake,
             self._table,

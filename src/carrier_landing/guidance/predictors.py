@@ -24,6 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
+from carrier_landing.compiled import entry_point
 from carrier_landing.environment.deck import DeckHeaveModel, LinearDeckModel
 from carrier_landing.smc import effective_sample_size, systematic_resample
 
@@ -149,11 +150,19 @@ class ParticleDeckPredictor(_Predictor):
         self._noise = np.empty((num_particles, n))
         self._idx = np.empty(num_particles, dtype=np.int64)
         self._tmp = np.empty((num_particles, n))
+        # The two kernels of every step, called without the dispatcher's type resolution.
+        self._update = entry_point(
+            _pf_update, self.particles, self.weights, self.a_d, self.l_d, self._noise, 0.0,
+            1.0, 0.5, self._idx, self._tmp,
+        )  # fmt: skip
+        self._predict = entry_point(
+            _pf_predict, self.weights, self.particles, self.a_d, 1, np.empty(2)
+        )
 
     def update(self, observation: float | None) -> None:
         """Propagate and weight (``None``: no observation, propagate only)."""
         self.rng.standard_normal(out=self._noise)
-        _pf_update(
+        self._update(
             self.particles,
             self.weights,
             self.a_d,
@@ -187,8 +196,12 @@ class ParticleDeckPredictor(_Predictor):
         return _weighted_mean(self.weights, self.particles, np.empty(self.particles.shape[1]))
 
     def predict(self, steps: int, out: np.ndarray | None = None) -> np.ndarray:
-        out = np.empty(steps + 1) if out is None else out
-        return _pf_predict(self.weights, self.particles, self.a_d, steps, out)
+        if out is None:
+            out = np.empty(steps + 1)
+        elif not (isinstance(out, np.ndarray) and out.dtype == np.float64 and out.ndim == 1
+                  and out.flags.c_contiguous and out.flags.writeable):  # fmt: skip
+            return _pf_predict(self.weights, self.particles, self.a_d, steps, out)
+        return self._predict(self.weights, self.particles, self.a_d, int(steps), out)
 
 
 @njit(cache=True, error_model="numpy")

@@ -68,14 +68,14 @@ class Truth(NamedTuple):
 
 @njit(cache=True, error_model="numpy")
 def true_airspeed(state, wind_x, wind_h):
-    """The true airspeed, in the compiled arithmetic of :func:`_true_air_data` (the truth
+    """The true airspeed, in the compiled arithmetic of :func:`true_air_data` (the truth
     preview steps its copy of the environment with it, so that it meets the numbers the
     loop meets, to the last bit)."""
     return air_data(state, wind_x, wind_h)[0]
 
 
 @njit(cache=True, error_model="numpy")
-def _true_air_data(state, wind_x, wind_h, problem):
+def true_air_data(state, wind_x, wind_h, problem):
     """``(airspeed, alpha, x_dot, h_dot, largest state margin)`` at the true state and
     wind (one compiled call of the model's and the problem's own functions)."""
     airspeed, alpha, _, _ = air_data(state, wind_x, wind_h)
@@ -83,14 +83,22 @@ def _true_air_data(state, wind_x, wind_h, problem):
     return airspeed, alpha, x_dot, h_dot, max(state_margins(state, wind_x, wind_h, problem))
 
 
-def observe_truth(run, state: np.ndarray, airspeed_mps: float) -> Truth:
-    """Step the environment at the aircraft's position and evaluate the true air data."""
-    dist = run.environment.step(state[X], state[H], airspeed_mps)
-    wind_x = float(dist[COL["wind_u_mps"]])
-    wind_h = -float(dist[COL["wind_w_mps"]])
-    deck = float(dist[COL["deck_heave_m"]])
-    deck_rate = float(dist[COL["deck_heave_rate_mps"]])
-    airspeed, alpha, x_dot, h_dot, margin = _true_air_data(state, wind_x, wind_h, run.problem)
+_WIND_U, _WIND_W = COL["wind_u_mps"], COL["wind_w_mps"]
+_DECK_HEAVE, _DECK_RATE = COL["deck_heave_m"], COL["deck_heave_rate_mps"]
+
+
+def observe_truth(run, state: np.ndarray, airspeed_mps: float, compiled=true_air_data) -> Truth:
+    """Step the environment at the aircraft's position and evaluate the true air data.
+
+    ``compiled``: :func:`true_air_data`, or its compiled entry for the types of
+    ``state`` and ``run.problem`` (:func:`carrier_landing.compiled.entry_point`; the loop
+    resolves it once per run)."""
+    dist = run.environment.step(state[X], state[H], airspeed_mps).tolist()
+    wind_x = dist[_WIND_U]
+    wind_h = -dist[_WIND_W]
+    deck = dist[_DECK_HEAVE]
+    deck_rate = dist[_DECK_RATE]
+    airspeed, alpha, x_dot, h_dot, margin = compiled(state, wind_x, wind_h, run.problem)
     theta, h = state[THETA], state[H]
     return Truth(wind_x, wind_h, deck, deck_rate, airspeed, alpha, x_dot, h_dot, theta,
                  h - deck, h_dot - deck_rate, margin)  # fmt: skip

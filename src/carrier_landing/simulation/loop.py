@@ -24,11 +24,12 @@ from carrier_landing._version import __version__
 from carrier_landing.aircraft.integrate import rk4_step
 from carrier_landing.aircraft.model import air_data, inertial_velocity
 from carrier_landing.aircraft.state import H, U, X
+from carrier_landing.compiled import entry_point
 from carrier_landing.control.interface import Observation, frozen
 from carrier_landing.control.problem import input_violation
 from carrier_landing.guidance.deck_compensation import compensation_weights
 from carrier_landing.simulation.actuators import actuator_substeps, saturate
-from carrier_landing.simulation.log import StepLog, Truth, observe_truth
+from carrier_landing.simulation.log import StepLog, Truth, observe_truth, true_air_data
 from carrier_landing.simulation.metrics import landing_metrics, load_metrics
 from carrier_landing.simulation.schema import SUMMARY_KEYS, Status
 from carrier_landing.simulation.setup import Run, build_run
@@ -121,6 +122,11 @@ class Flight:
         self.k = 0
         self._truth: Truth | None = None
         self._observation: Observation | None = None
+        # The kernels of every step, called without the dispatcher's type resolution (its
+        # NamedTuple arguments cost a few microseconds a call): compiled.entry_point.
+        self._air_data = entry_point(true_air_data, self.state, 0.0, 0.0, run.problem)
+        self._rk4 = entry_point(rk4_step, self.state, self.applied, 0.0, 0.0, run.plant,
+                                run.dt_s, run.substeps, self.state)  # fmt: skip
 
     def observe(self) -> Observation | None:
         """Environment, touchdown, sensors, predictor and wave-off monitor at step ``k``."""
@@ -133,7 +139,7 @@ class Flight:
         if not all(map(math.isfinite, state.tolist())):
             self.status = Status.DIVERGED
             return None
-        truth = self._truth = observe_truth(run, state, self.airspeed)
+        truth = self._truth = observe_truth(run, state, self.airspeed, self._air_data)
         self.airspeed = truth.airspeed_mps
         if run.truth_preview is not None:  # a non-causal controller's (docs/oracle.md)
             run.truth_preview.update(k, state, truth)
@@ -177,13 +183,13 @@ class Flight:
             return
         if ideal:
             self.actual = new_applied
-            rk4_step(self.state, new_applied, truth.wind_x_mps, truth.wind_h_mps, run.plant,
+            self._rk4(self.state, new_applied, truth.wind_x_mps, truth.wind_h_mps, run.plant,
                      run.dt_s, run.substeps, self.state)  # fmt: skip
         else:  # the actuators evolve inside the period; each RK4 substep holds their mean
             means, self.actual = actuator_substeps(run.actuators, self.actual, new_applied,
                                                    run.dt_s, run.substeps)  # fmt: skip
             for mean in means:
-                rk4_step(self.state, mean, truth.wind_x_mps, truth.wind_h_mps, run.plant,
+                self._rk4(self.state, mean, truth.wind_x_mps, truth.wind_h_mps, run.plant,
                          run.dt_s / run.substeps, 1, self.state)  # fmt: skip
         self.k += 1
 

@@ -1,0 +1,36 @@
+"""Calling a compiled kernel without Numba's dispatcher, for the calls made every step.
+
+A call through a Numba dispatcher first works out the Numba type of every argument to pick
+the compiled version: ~0.2 us per array, several microseconds per NamedTuple of parameters
+(the environment's step, the plant's RK4 step and the CAPF kernel each take some). The
+landing loop makes a few such calls per control step, so :func:`entry_point` resolves the
+types once, when a run is built, and the loop calls the compiled function directly.
+
+The direct call trusts its arguments: it must only be given values of the same Numba types
+as the ones it was resolved with (arrays of the same dtype, dimension, layout and
+writeability; NamedTuples of the same class and field types). Each use in the package
+passes arrays it owns and parameters fixed for the run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numba
+
+__all__ = ["entry_point"]
+
+
+def entry_point(dispatcher, *args) -> Callable:
+    """The compiled function of ``dispatcher`` for the Numba types of ``args``: compiled,
+    or loaded from Numba's on-disk cache, now; nothing is run.
+
+    Args:
+        dispatcher: an ``@njit`` function.
+        args: example arguments, of the types of every later call.
+
+    Returns:
+        A callable taking the same arguments as ``dispatcher``, without its type
+        resolution (module docstring: only for arguments of those types).
+    """
+    return dispatcher.compile(tuple(numba.typeof(a) for a in args))

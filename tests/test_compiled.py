@@ -1,0 +1,72 @@
+"""``carrier_landing.compiled.entry_point``: a kernel called without Numba's dispatcher, and
+the landing loop's per-step kernels called that way."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+from numba.core.registry import CPUDispatcher
+
+import carrier_landing as cl
+from carrier_landing.compiled import entry_point
+from carrier_landing.simulation.loop import Flight
+from carrier_landing.simulation.setup import build_run
+
+
+class _Gains(NamedTuple):
+    scale: float
+    offset: float
+
+
+@njit
+def _affine(gains, x, out):
+    for i in range(x.shape[0]):
+        out[i] = gains.scale * x[i] + gains.offset
+    return out[0]
+
+
+def test_the_entry_point_runs_nothing_and_then_computes_what_the_dispatcher_does():
+    gains = _Gains(2.0, -1.0)
+    x = np.array([0.5, 1.5, -3.0])
+    out = np.full(3, 7.0)
+    call = entry_point(_affine, gains, x, out)
+    np.testing.assert_array_equal(out, 7.0)  # resolving it ran nothing
+    assert not isinstance(call, CPUDispatcher)
+    first = call(gains, x, out)
+    np.testing.assert_array_equal(out, 2.0 * x - 1.0)
+    assert first == 0.0
+    expected = np.empty(3)
+    assert _affine(_Gains(-1.0, 4.0), x, expected) == call(_Gains(-1.0, 4.0), x, out)
+    np.testing.assert_array_equal(out, expected)
+
+
+def test_a_runs_per_step_kernels_are_called_without_the_dispatcher():
+    """The environment's step, the deck filter's update and prediction, the loop's true air
+    data and plant step and the CAPF kernel: compiled entries, not dispatchers (a dispatcher
+    resolves its NamedTuple arguments' types at every call, a few microseconds each)."""
+    run = build_run(cl.ScenarioConfig(), 3, "capf-improved")
+    flight = Flight(run)
+    calls = {
+        "environment step": run.environment._step,
+        "deck filter update": run.predictor._update,
+        "deck filter prediction": run.predictor._predict,
+        "true air data": flight._air_data,
+        "plant step": flight._rk4,
+        "CAPF kernel": run.controller._kernel,
+    }
+    dispatched = [name for name, call in calls.items() if isinstance(call, CPUDispatcher)]
+    assert dispatched == []
+
+
+def test_the_deck_filter_predicts_into_any_float_array_it_is_given():
+    """A prediction array the entry was not resolved for (a strided view, another dtype) goes
+    through the dispatcher, with the same numbers."""
+    run = build_run(cl.ScenarioConfig(), 3, "capf-improved")
+    predictor = run.predictor
+    contiguous = predictor.predict(8, np.empty(9))
+    strided = np.zeros(18)[::2]
+    np.testing.assert_array_equal(predictor.predict(8, strided), contiguous)
+    np.testing.assert_array_equal(strided, contiguous)
+    np.testing.assert_array_equal(predictor.predict(8), contiguous)
