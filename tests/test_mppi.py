@@ -182,7 +182,7 @@ def _expected_iteration(nominal, z, obs, temperature, problem, cfg, history):
 
 def _controller(cfg, problem=PROBLEM, seed=5):
     return MppiController(
-        build_mppi_settings(cfg),
+        build_mppi_settings(cfg, problem),
         problem,
         AIRCRAFT,
         np.random.default_rng(seed),

@@ -58,6 +58,7 @@ from carrier_landing.control.capf_types import (
 )
 from carrier_landing.control.interface import Observation, copy_observation
 from carrier_landing.control.problem import input_violation, project_control
+from carrier_landing.control.rollout import paired_state_barrier_exact
 
 __all__ = [
     "CONTROLLER_INFO_NAMES",
@@ -84,7 +85,8 @@ def build_capf_settings(
         config: the controller's section of the scenario.
         improved: the paper's method (incremental sampling, hard inputs) rather than the
             traditional CAPF (i.i.d. prior around trim, every constraint soft).
-        problem: the shared problem (its trim is the traditional prior's mean).
+        problem: the shared problem (its trim is the traditional prior's mean; its limits
+            decide ``paired_state_barrier``).
         parallel: propagate the particles on all cores (default: when
             ``num_particles >= PARALLEL_MIN_PARTICLES``).
     """
@@ -109,6 +111,7 @@ def build_capf_settings(
         barrier_beta=config.barrier_beta,
         barrier_sigma=config.barrier_sigma,
         parallel=bool(parallel),
+        paired_state_barrier=paired_state_barrier_exact(problem, config.barrier_beta),
     )
 
 

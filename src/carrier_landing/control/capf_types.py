@@ -86,7 +86,9 @@ class CapfSettings(NamedTuple):
     after the last move, threshold below 1: the weights are accumulated instead, see
     :func:`carrier_landing.control.capf_kernel.resampling_can_help`); ``vectorised``
     runs the serial forward stage as SIMD passes over the particles (the same arithmetic
-    per particle; ``False`` runs the particle-by-particle loop).
+    per particle; ``False`` runs the particle-by-particle loop); ``paired_state_barrier``
+    takes the state margins' barrier from the larger margin of each pair, set only where
+    that is exact (:func:`~carrier_landing.control.rollout.paired_state_barrier_exact`).
     """
 
     num_particles: int
@@ -109,6 +111,7 @@ class CapfSettings(NamedTuple):
     parallel: bool = False
     held_importance_sampling: bool = True
     vectorised: bool = True
+    paired_state_barrier: bool = False
 
 
 class CapfInputs(NamedTuple):

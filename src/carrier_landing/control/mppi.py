@@ -37,6 +37,7 @@ from carrier_landing.control.mppi_kernel import (
     mppi_kernel,
 )
 from carrier_landing.control.problem import input_violation
+from carrier_landing.control.rollout import paired_state_barrier_exact
 
 __all__ = [
     "MPPI_CONTROLLER_INFO_NAMES",
@@ -49,11 +50,12 @@ __all__ = [
 MPPI_CONTROLLER_INFO_NAMES = (*MPPI_INFO_NAMES, "hard_violation", "solve_time_s")
 
 
-def build_mppi_settings(config, parallel: bool | None = None) -> MppiSettings:
+def build_mppi_settings(config, problem, parallel: bool | None = None) -> MppiSettings:
     """Kernel settings from a :class:`carrier_landing.config.models.MppiConfig`.
 
     Args:
         config: the ``[controller.mppi]`` section of the scenario.
+        problem: the shared problem (its limits decide ``paired_state_barrier``).
         parallel: roll the samples out on all cores (default: when
             ``num_samples >= PARALLEL_MIN_PARTICLES``, the CAPF's threshold).
     """
@@ -71,6 +73,7 @@ def build_mppi_settings(config, parallel: bool | None = None) -> MppiSettings:
         barrier_beta=config.barrier_beta,
         barrier_sigma=config.barrier_sigma,
         parallel=bool(parallel),
+        paired_state_barrier=paired_state_barrier_exact(problem, config.barrier_beta),
     )
 
 
@@ -198,7 +201,7 @@ def build_mppi(setup: ControllerSetup) -> MppiController:
     ``[controller.mppi]`` section (:class:`carrier_landing.config.models.MppiConfig`)."""
     cfg = setup.settings
     return MppiController(
-        build_mppi_settings(cfg),
+        build_mppi_settings(cfg, setup.problem),
         setup.problem,
         setup.aircraft,
         setup.rng,

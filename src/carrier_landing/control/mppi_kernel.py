@@ -88,7 +88,8 @@ class MppiSettings(NamedTuple):
     """Kernel settings (see :class:`carrier_landing.config.models.MppiConfig` for the meanings).
 
     ``input_constraints`` is always ``INPUTS_HARD`` (every sample is projected); it is a
-    field because the shared rollout reads it. ``smoothing`` takes a ``SMOOTHING_*``.
+    field because the shared rollout reads it. ``smoothing`` takes a ``SMOOTHING_*``;
+    ``paired_state_barrier`` as the CAPF's (:class:`~.capf_types.CapfSettings`).
     """
 
     num_samples: int
@@ -103,6 +104,7 @@ class MppiSettings(NamedTuple):
     barrier_sigma: float
     input_constraints: int = INPUTS_HARD
     parallel: bool = False
+    paired_state_barrier: bool = False
 
 
 class MppiInputs(NamedTuple):

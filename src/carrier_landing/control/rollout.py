@@ -12,7 +12,8 @@ particle and stage, not :func:`rollout_sequence`: between two stages its particl
 resampled, so a particle's path is only known stage by stage.
 
 The ``settings`` argument is any NamedTuple with the fields ``substeps``,
-``barrier_alpha``, ``barrier_beta`` and ``input_constraints`` (``INPUTS_SOFT`` or
+``barrier_alpha``, ``barrier_beta``, ``paired_state_barrier``
+(:func:`paired_state_barrier_exact`) and ``input_constraints`` (``INPUTS_SOFT`` or
 ``INPUTS_HARD`` of :mod:`carrier_landing.control.capf_types`): the CAPF's and MPPI's
 settings both have them, and Numba compiles one specialisation for each.
 """
@@ -27,9 +28,17 @@ from numba.extending import overload, register_jitable
 
 from carrier_landing.aircraft.integrate import rk4_tuple
 from carrier_landing.control.capf_types import INPUTS_SOFT
-from carrier_landing.control.problem import input_margins, load_penalty, stage_cost_and_margins
+from carrier_landing.control.problem import (
+    input_margins,
+    load_penalty,
+    stage_cost_and_margins,
+    state_margins,
+)
 from carrier_landing.smc import softplus_barrier
 from carrier_landing.vecmath import INLINE_OPTIONS
+
+# beta g below this: barrier_square gives 0.
+BARRIER_CUTOFF = -8.0
 
 
 @register_jitable(**INLINE_OPTIONS)
@@ -41,7 +50,7 @@ def barrier_square(g, alpha, beta):
     0 selected below the threshold (no branch, so that a loop over particles vectorises).
     """
     phi = softplus_barrier(g, alpha, beta)
-    return 0.0 if beta * g < -8.0 else phi * phi
+    return 0.0 if beta * g < BARRIER_CUTOFF else phi * phi
 
 
 def barrier_sum(margins, alpha, beta):
@@ -62,6 +71,47 @@ def _barrier_sum_overload(margins, alpha, beta):
     return namespace["barrier_sum"]
 
 
+def larger_of_pairs(margins):
+    """``(max(g_0, g_1), max(g_2, g_3), ...)`` of a tuple of an even number of margins."""
+    return tuple(max(margins[i], margins[i + 1]) for i in range(0, len(margins), 2))
+
+
+@overload(larger_of_pairs, jit_options=INLINE_OPTIONS)
+def _larger_of_pairs_overload(margins):
+    # Written out per tuple length, as barrier_sum (no loop over a tuple in a SIMD loop).
+    if not isinstance(margins, types.UniTuple) or margins.count % 2:
+        return None
+    terms = "".join(f"max(margins[{i}], margins[{i + 1}]), " for i in range(0, margins.count, 2))
+    source = f"def larger_of_pairs(margins):\n    return ({terms})\n"
+    namespace: dict = {}
+    exec(source, namespace)  # noqa: S102 (generated: one term per pair)
+    return namespace["larger_of_pairs"]
+
+
+def paired_state_barrier_exact(problem, beta: float) -> bool:
+    """Whether the state margins' barrier may be taken from the larger margin of each pair.
+
+    The state margins (:func:`~carrier_landing.control.problem.state_margins`) come in
+    pairs on one quantity, an upper and a lower limit: ``g_up + g_low = -c`` with ``c >= 0``
+    the pair's spread, whatever the state. The smaller margin of a pair is then at most
+    ``-c / 2``, so when ``beta c / 2 > 8`` its :func:`barrier_square` is exactly 0 and
+    ``sum phi(g)^2`` is the sum over the larger margins alone (half the exponentials).
+    True when that holds for every pair, checked on the margins themselves at two states
+    (a margin that is not of this form makes it False, and the full sum is used).
+    """
+    states = ((0.0, 0.0, 20.0, 1.0, 0.05, 0.1), (-500.0, 30.0, 35.0, -2.0, -0.2, -0.3))
+    sums = []
+    for state in states:
+        margins = state_margins(state, -5.0, 1.0, problem)
+        if len(margins) % 2:
+            return False
+        sums.append([margins[i] + margins[i + 1] for i in range(0, len(margins), 2)])
+    return all(
+        math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-12) and beta * -a / 2.0 > -BARRIER_CUTOFF
+        for a, b in zip(*sums, strict=True)
+    )
+
+
 @register_jitable(**INLINE_OPTIONS)
 def stage_cost_penalty(
     settings, problem, aircraft, state, control, previous_control, deck_heave_m, wind_x, wind_h
@@ -77,7 +127,10 @@ def stage_cost_penalty(
     if not math.isfinite(cost):
         cost = np.inf
     alpha, beta = settings.barrier_alpha, settings.barrier_beta
-    penalty = barrier_sum(margins, alpha, beta)
+    if settings.paired_state_barrier:  # exact then (paired_state_barrier_exact)
+        penalty = barrier_sum(larger_of_pairs(margins), alpha, beta)
+    else:
+        penalty = barrier_sum(margins, alpha, beta)
     if settings.input_constraints == INPUTS_SOFT:
         penalty += barrier_sum(input_margins(control, previous_control, problem), alpha, beta)
     return cost, penalty
