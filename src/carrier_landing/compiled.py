@@ -18,7 +18,7 @@ from collections.abc import Callable
 
 import numba
 
-__all__ = ["entry_point"]
+__all__ = ["CompiledCalls", "entry_point"]
 
 
 def entry_point(dispatcher, *args) -> Callable:
@@ -34,3 +34,25 @@ def entry_point(dispatcher, *args) -> Callable:
         resolution (module docstring: only for arguments of those types).
     """
     return dispatcher.compile(tuple(numba.typeof(a) for a in args))
+
+
+class CompiledCalls:
+    """A mixin for objects that keep entry points in attributes: the names listed in
+    ``_compiled_calls`` are left out of a pickle (a compiled function cannot be pickled) and
+    resolved again by the class's ``_resolve_calls()`` when the object is unpickled or
+    copied, so such an object pickles as it would without them."""
+
+    _compiled_calls: tuple[str, ...] = ()
+
+    def _resolve_calls(self) -> None:
+        raise NotImplementedError
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        for name in self._compiled_calls:
+            state.pop(name, None)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._resolve_calls()

@@ -22,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from carrier_landing.compiled import entry_point
+from carrier_landing.compiled import CompiledCalls, entry_point
 from carrier_landing.environment.airwake import (
     AirwakeParams,
     AirwakeTable,
@@ -226,12 +226,14 @@ class _NoiseStream:
         return row
 
 
-class Environment:
+class Environment(CompiledCalls):
     """Steady wind, Dryden turbulence, carrier air wake and deck heave of one run.
 
     Build it with :func:`carrier_landing.environment.build_environment` (which draws the
     steady wind and wake phase from the run's streams); query it with :meth:`step`.
     """
+
+    _compiled_calls = ("_step",)
 
     def __init__(
         self,
@@ -257,11 +259,14 @@ class Environment:
         self._deck = _NoiseStream(streams.deck, self._deck_kernel.noise_width)
         self._out = np.zeros(NUM_COLUMNS)
         self.step_index = 0
-        # environment_step for this run's types, called without the dispatcher's type
-        # resolution (its NamedTuple arguments cost ~5 us a step): compiled.entry_point.
+        self._resolve_calls()
+
+    def _resolve_calls(self) -> None:
+        """environment_step for this run's types, called without the dispatcher's type
+        resolution (its NamedTuple arguments cost ~5 us a step): compiled.entry_point."""
         self._step = entry_point(
-            environment_step, wind, airwake, self._table, self._deck_kernel, self._state,
-            0.0, 0.0, 0.0, 0.0, self.dt, np.zeros(5), np.zeros(3),
+            environment_step, self.wind, self.airwake, self._table, self._deck_kernel,
+            self._state, 0.0, 0.0, 0.0, 0.0, self.dt, np.zeros(5), np.zeros(3),
             np.zeros(self._deck_kernel.noise_width), self._out,
         )  # fmt: skip
 

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-from carrier_landing.compiled import entry_point
+from carrier_landing.compiled import CompiledCalls, entry_point
 from carrier_landing.environment.deck import DeckHeaveModel, LinearDeckModel
 from carrier_landing.smc import effective_sample_size, systematic_resample
 
@@ -127,10 +127,11 @@ def _pf_update(particles, weights, a_d, l_d, noise, observation, obs_var, unifor
             weights[i] = 1.0 / n
 
 
-class ParticleDeckPredictor(_Predictor):
+class ParticleDeckPredictor(CompiledCalls, _Predictor):
     """Bootstrap particle filter on the heave model (the paper's predictor)."""
 
     name = "pf"
+    _compiled_calls = ("_update", "_predict")
 
     def __init__(
         self,
@@ -150,7 +151,10 @@ class ParticleDeckPredictor(_Predictor):
         self._noise = np.empty((num_particles, n))
         self._idx = np.empty(num_particles, dtype=np.int64)
         self._tmp = np.empty((num_particles, n))
-        # The two kernels of every step, called without the dispatcher's type resolution.
+        self._resolve_calls()
+
+    def _resolve_calls(self) -> None:
+        """The two kernels of every step, called without the dispatcher's type resolution."""
         self._update = entry_point(
             _pf_update, self.particles, self.weights, self.a_d, self.l_d, self._noise, 0.0,
             1.0, 0.5, self._idx, self._tmp,
