@@ -3,6 +3,7 @@ the landing loop's per-step kernels called that way."""
 
 from __future__ import annotations
 
+import pickle
 from typing import NamedTuple
 
 import numpy as np
@@ -70,3 +71,21 @@ def test_the_deck_filter_predicts_into_any_float_array_it_is_given():
     np.testing.assert_array_equal(predictor.predict(8, strided), contiguous)
     np.testing.assert_array_equal(strided, contiguous)
     np.testing.assert_array_equal(predictor.predict(8), contiguous)
+
+
+def test_the_environment_and_the_deck_filter_pickle_and_go_on_as_the_original():
+    """Their entry points are left out of the pickle and resolved again: the unpickled
+    copies step to the same numbers as the originals, bit for bit."""
+    run = build_run(cl.ScenarioConfig(), 4, "capf-improved")
+    env, predictor = run.environment, run.predictor
+    env_copy = pickle.loads(pickle.dumps(env))
+    predictor_copy = pickle.loads(pickle.dumps(predictor))
+    assert not isinstance(env_copy._step, CPUDispatcher)
+    assert not isinstance(predictor_copy._update, CPUDispatcher)
+    for k in range(5):
+        x, h = -2000.0 + 30.0 * k, 120.0 - k
+        np.testing.assert_array_equal(env_copy.step(x, h, 69.0), env.step(x, h, 69.0))
+        predictor.update(0.1 * k)
+        predictor_copy.update(0.1 * k)
+        np.testing.assert_array_equal(predictor_copy.predict(8), predictor.predict(8))
+    np.testing.assert_array_equal(predictor_copy.weights, predictor.weights)
