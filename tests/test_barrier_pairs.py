@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+import pytest
 from numba import njit
 
 import carrier_landing as cl
@@ -122,3 +123,46 @@ def test_below_the_condition_the_pairs_would_drop_real_terms():
     )
     for name in ("capf-improved", "mppi"):
         assert not build_run(cfg, 3, name).controller.settings.paired_state_barrier, name
+
+
+def test_the_condition_keeps_a_slack_over_the_cut_off():
+    """At beta x half-width = 8 exactly the smaller margin sits on the cut-off (round-off
+    decides its term): not exact; the same within 1e-9 relative."""
+    assert not paired_state_barrier_exact(PROBLEM, 8.0)
+    assert not paired_state_barrier_exact(PROBLEM, 8.0 * (1.0 + 1e-12))
+
+
+def test_margins_that_are_not_opposite_pairs_are_never_paired(monkeypatch):
+    """The condition is checked on the margins themselves: a pair whose sum depends on the
+    state, or an odd number of margins, leaves the pairs off."""
+    import carrier_landing.control.rollout as rollout
+
+    def uneven(state, wind_x, wind_h, problem):
+        u = state[2]
+        return ((u - 100.0) / 100.0, (-2.0 * u - 100.0) / 100.0)
+
+    def odd(state, wind_x, wind_h, problem):
+        return ((state[2] - 100.0) / 100.0, (-state[2] - 100.0) / 100.0, -1.0)
+
+    def even(state, wind_x, wind_h, problem):
+        return ((state[2] - 100.0) / 100.0, (-state[2] - 100.0) / 100.0)
+
+    monkeypatch.setattr(rollout, "state_margins", even)
+    assert rollout.paired_state_barrier_exact(PROBLEM, 10.0)  # the stand-in itself pairs
+    monkeypatch.setattr(rollout, "state_margins", uneven)
+    assert not rollout.paired_state_barrier_exact(PROBLEM, 1000.0)
+    monkeypatch.setattr(rollout, "state_margins", odd)
+    assert not rollout.paired_state_barrier_exact(PROBLEM, 1000.0)
+
+
+def test_a_controller_refuses_pairs_that_its_problem_does_not_allow():
+    """Settings built for beta 10 with beta replaced by 5 afterwards: the CAPF and MPPI
+    controllers refuse them with an error naming the field and the value."""
+    for name in ("capf-improved", "mppi"):
+        controller = build_run(cl.ScenarioConfig(), 3, name).controller
+        stale = controller.settings._replace(barrier_beta=5.0)
+        with pytest.raises(ValueError, match=r"paired_state_barrier.*barrier_beta = 5\.0"):
+            type(controller)(stale, controller.problem, controller.aircraft,
+                             np.random.default_rng(0))  # fmt: skip
+        type(controller)(stale._replace(paired_state_barrier=False), controller.problem,
+                         controller.aircraft, np.random.default_rng(0))  # fmt: skip

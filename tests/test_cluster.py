@@ -102,3 +102,23 @@ def test_a_command_line_cluster_flies_the_same_rows_as_a_serial_run(tmp_path, co
     assert len(a) == 4
     assert set(a.loc[a["controller"] == "capf-improved", "status"]) == {"landed"}
     pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
+@pytest.mark.slow
+def test_the_local_clusters_workers_run_without_the_profiler_even_after_a_restart():
+    """The nannies pass on the configuration of the moment: a worker they restart gets
+    WORKER_CONFIG too, and the client's own configuration is back afterwards."""
+    import dask
+    import dask.distributed  # noqa: F401 (registers the distributed configuration)
+
+    from carrier_landing.campaign.runner import local_client
+
+    def profiling():
+        return dask.config.get("distributed.worker.profile.enabled")
+
+    before = profiling()
+    with local_client(2) as client:
+        assert list(client.run(profiling).values()) == [False, False]
+        client.restart()
+        assert list(client.run(profiling).values()) == [False, False]
+    assert profiling() == before

@@ -89,3 +89,56 @@ def test_the_environment_and_the_deck_filter_pickle_and_go_on_as_the_original():
         predictor_copy.update(0.1 * k)
         np.testing.assert_array_equal(predictor_copy.predict(8), predictor.predict(8))
     np.testing.assert_array_equal(predictor_copy.weights, predictor.weights)
+
+
+class _Spy:
+    """Counts the calls of a compiled entry and passes them on."""
+
+    def __init__(self, call):
+        self.call, self.count = call, 0
+
+    def __call__(self, *args):
+        self.count += 1
+        return self.call(*args)
+
+
+def test_the_loop_steps_through_the_compiled_entries():
+    """Over 5 steps, each per-step entry is called (the loop does not go back to the
+    dispatchers): the environment, the deck filter, the true air data, the plant and the
+    CAPF or MPPI kernel."""
+    for name in ("capf-improved", "mppi"):
+        run = build_run(cl.ScenarioConfig(), 3, name)
+        flight = Flight(run)
+        spies = {
+            "environment step": (run.environment, "_step"),
+            "deck filter update": (run.predictor, "_update"),
+            "deck filter prediction": (run.predictor, "_predict"),
+            "true air data": (flight, "_air_data"),
+            "plant step": (flight, "_rk4"),
+            "kernel": (run.controller, "_kernel"),
+        }
+        for owner, attribute in spies.values():
+            setattr(owner, attribute, _Spy(getattr(owner, attribute)))
+        run.controller.reset(flight.applied.copy())
+        for _ in range(5):
+            flight.apply(*run.controller.step(flight.observe()))
+        counts = {part: getattr(owner, attr).count for part, (owner, attr) in spies.items()}
+        assert counts == dict.fromkeys(spies, 5), (name, counts)
+
+
+def test_a_flight_pickles_part_way_and_flies_on_as_the_original():
+    """A flight saved after 30 steps (its run, controller, streams and log with it) and
+    loaded again flies the next 40 steps to the same states, bit for bit."""
+    for name in ("capf-improved", "mppi"):
+        run = build_run(cl.ScenarioConfig(), 5, name)
+        flight = Flight(run)
+        run.controller.reset(flight.applied.copy())
+        for _ in range(30):
+            flight.apply(*run.controller.step(flight.observe()))
+        copy = pickle.loads(pickle.dumps(flight))
+        for _ in range(40):
+            flight.apply(*run.controller.step(flight.observe()))
+            copy.apply(*copy.run.controller.step(copy.observe()))
+            np.testing.assert_array_equal(copy.state, flight.state, err_msg=name)
+        np.testing.assert_array_equal(copy.prediction, flight.prediction)
+        assert copy.log.rows[-1][:20] == flight.log.rows[-1][:20]

@@ -31,6 +31,7 @@ an unexpected exception becomes the status ``error`` with ``"<type>: <message>"`
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import sys
@@ -156,6 +157,31 @@ def connect(scheduler: str):
         ) from None
 
 
+@contextlib.contextmanager
+def local_client(workers: int):
+    """A client of a new ``LocalCluster`` of ``workers`` single-threaded processes on the
+    loopback interface, closed on exit. :data:`WORKER_CONFIG` holds in this process for the
+    cluster's whole life, so that the nannies give it to every worker they start, a
+    restarted one included (a nanny passes on the configuration of the moment)."""
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    with dask.config.set(WORKER_CONFIG):
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=":0",
+            silence_logs=logging.ERROR,
+        )
+        try:
+            with Client(cluster) as client:
+                yield client
+        finally:
+            cluster.close()
+
+
 def execute(
     scenarios: dict[str, dict],
     tasks: list[Task],
@@ -173,25 +199,9 @@ def execute(
         for s, c, w, r in tasks:
             on_result(run_one(scenarios[s], c, w, r, base_seed))
         return
-    import dask
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import as_completed
 
-    cluster = None
-    if scheduler is not None:
-        client = connect(scheduler)
-    else:
-        # WORKER_CONFIG reaches the worker processes through their nannies.
-        with dask.config.set(WORKER_CONFIG):
-            cluster = LocalCluster(
-                n_workers=workers,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address=":0",
-                silence_logs=logging.ERROR,
-            )
-        client = Client(cluster)
-    try:
+    with connect(scheduler) if scheduler is not None else local_client(workers) as client:
         n_workers = max(1, len(client.scheduler_info().get("workers", {})) or workers or 1)
         size = chunk_size or max(1, min(8, len(tasks) // (4 * n_workers) or 1))
         data_future = client.scatter(scenarios, broadcast=True)
@@ -203,7 +213,3 @@ def execute(
         for future in as_completed(futures):
             for row in future.result():
                 on_result(row)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()

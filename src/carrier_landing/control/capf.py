@@ -41,7 +41,7 @@ import time
 
 import numpy as np
 
-from carrier_landing.compiled import entry_point
+from carrier_landing.compiled import CompiledCalls, entry_point
 from carrier_landing.control.capf_kernel import capf_kernel, resampling_stages
 from carrier_landing.control.capf_types import (
     INFO_NAMES,
@@ -58,7 +58,7 @@ from carrier_landing.control.capf_types import (
 )
 from carrier_landing.control.interface import Observation, copy_observation
 from carrier_landing.control.problem import input_violation, project_control
-from carrier_landing.control.rollout import paired_state_barrier_exact
+from carrier_landing.control.rollout import check_paired_state_barrier, paired_state_barrier_exact
 
 __all__ = [
     "CONTROLLER_INFO_NAMES",
@@ -126,7 +126,7 @@ def adapt_temperature(temperature: float, ess_fraction: float, target: float) ->
     return min(max(temperature * ratio**0.5, 1e-9), 1e9)
 
 
-class CapfController:
+class CapfController(CompiledCalls):
     """A CAPF-NMPC controller (a :class:`~carrier_landing.control.interface.Controller`):
     the kernel's workspace, the random stream and the temperature.
 
@@ -149,6 +149,7 @@ class CapfController:
 
     name = "capf"
     info_names = CONTROLLER_INFO_NAMES
+    _compiled_calls = ("_kernel",)  # pickles without it (compiled.CompiledCalls)
 
     def __init__(
         self,
@@ -163,6 +164,7 @@ class CapfController:
     ):
         if parallel is not None:
             settings = settings._replace(parallel=bool(parallel))
+        check_paired_state_barrier(settings, problem, "build_capf_settings")
         self.settings = settings
         self.problem = problem
         self.aircraft = aircraft
@@ -188,6 +190,9 @@ class CapfController:
             "systematic"] else n))  # fmt: skip
         self.workspace = allocate_workspace(n, h)
         self._soft_inputs = settings.input_constraints == INPUTS_SOFT
+        self._compile()
+
+    def _resolve_calls(self) -> None:
         self._compile()
 
     def _compile(self) -> None:

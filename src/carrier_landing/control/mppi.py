@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from carrier_landing.compiled import entry_point
+from carrier_landing.compiled import CompiledCalls, entry_point
 from carrier_landing.control.capf import PARALLEL_MIN_PARTICLES, adapt_temperature
 from carrier_landing.control.interface import ControllerSetup, Observation, copy_observation
 from carrier_landing.control.mppi_kernel import (
@@ -37,7 +37,7 @@ from carrier_landing.control.mppi_kernel import (
     mppi_kernel,
 )
 from carrier_landing.control.problem import input_violation
-from carrier_landing.control.rollout import paired_state_barrier_exact
+from carrier_landing.control.rollout import check_paired_state_barrier, paired_state_barrier_exact
 
 __all__ = [
     "MPPI_CONTROLLER_INFO_NAMES",
@@ -77,7 +77,7 @@ def build_mppi_settings(config, problem, parallel: bool | None = None) -> MppiSe
     )
 
 
-class MppiController:
+class MppiController(CompiledCalls):
     """An MPPI controller (a :class:`~carrier_landing.control.interface.Controller`).
 
     It owns the nominal sequence (the warm start), the controls applied before the last one
@@ -98,6 +98,7 @@ class MppiController:
 
     name = "mppi"
     info_names = MPPI_CONTROLLER_INFO_NAMES
+    _compiled_calls = ("_kernel",)  # pickles without it (compiled.CompiledCalls)
 
     def __init__(
         self,
@@ -108,6 +109,7 @@ class MppiController:
         temperature: float = 1.0,
         target_ess_fraction: float | None = None,
     ):
+        check_paired_state_barrier(settings, problem, "build_mppi_settings")
         self.settings = settings
         self.problem = problem
         self.aircraft = aircraft
@@ -125,6 +127,9 @@ class MppiController:
         self._noise = np.zeros((k, h, 2))
         self.workspace = allocate_mppi_workspace(k, h)
         self.reset(np.array([problem.delta_e_trim, problem.delta_t_trim]))
+        self._compile()
+
+    def _resolve_calls(self) -> None:
         self._compile()
 
     def _compile(self) -> None:

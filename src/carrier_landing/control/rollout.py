@@ -106,10 +106,28 @@ def paired_state_barrier_exact(problem, beta: float) -> bool:
         if len(margins) % 2:
             return False
         sums.append([margins[i] + margins[i + 1] for i in range(0, len(margins), 2)])
+    # With a relative slack of 1e-9 over the cut-off, the margins' round-off (~1e-16) cannot
+    # bring the smaller margin of a pair back above it.
     return all(
-        math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-12) and beta * -a / 2.0 > -BARRIER_CUTOFF
+        math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-12)
+        and beta * -a / 2.0 > -BARRIER_CUTOFF * (1.0 + 1e-9)
         for a, b in zip(*sums, strict=True)
     )
+
+
+def check_paired_state_barrier(settings, problem, builder: str) -> None:
+    """Refuse settings whose ``paired_state_barrier`` is set where the pairs are not exact
+    for ``problem`` and ``settings.barrier_beta`` (say, settings built for another problem,
+    or a ``barrier_beta`` replaced afterwards): a clear ``ValueError`` naming ``builder``."""
+    if settings.paired_state_barrier and not paired_state_barrier_exact(
+        problem, settings.barrier_beta
+    ):
+        raise ValueError(
+            f"settings.paired_state_barrier is True, but taking the larger margin of each "
+            f"pair is not exact with barrier_beta = {settings.barrier_beta!r} for this "
+            f"problem's limits (it needs beta x half of every band > 8); build the settings "
+            f"with {builder}(...) for this problem, or set paired_state_barrier=False"
+        )
 
 
 @register_jitable(**INLINE_OPTIONS)

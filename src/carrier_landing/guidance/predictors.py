@@ -20,6 +20,7 @@ exactly, with the heave as state 0.
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 from numba import njit
@@ -205,7 +206,7 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
         elif not (isinstance(out, np.ndarray) and out.dtype == np.float64 and out.ndim == 1
                   and out.flags.c_contiguous and out.flags.writeable):  # fmt: skip
             return _pf_predict(self.weights, self.particles, self.a_d, steps, out)
-        return self._predict(self.weights, self.particles, self.a_d, int(steps), out)
+        return self._predict(self.weights, self.particles, self.a_d, operator.index(steps), out)
 
 
 @njit(cache=True, error_model="numpy")

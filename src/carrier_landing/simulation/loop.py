@@ -24,7 +24,7 @@ from carrier_landing._version import __version__
 from carrier_landing.aircraft.integrate import rk4_step
 from carrier_landing.aircraft.model import air_data, inertial_velocity
 from carrier_landing.aircraft.state import H, U, X
-from carrier_landing.compiled import entry_point
+from carrier_landing.compiled import CompiledCalls, entry_point
 from carrier_landing.control.interface import Observation, frozen
 from carrier_landing.control.problem import input_violation
 from carrier_landing.guidance.deck_compensation import compensation_weights
@@ -99,12 +99,16 @@ def _check_waveoff(run: Run, k: int, obs: Observation, truth: Truth, count: _Cou
     return count.waveoff_step is not None and k - count.waveoff_step >= plan.climb_steps
 
 
-class Flight:
+class Flight(CompiledCalls):
     """One run flown step by step: :meth:`observe` gives the controller's observation of
     step ``k`` (``None`` once the run has ended), :meth:`apply` flies the command through
     the actuators and the plant over the period. :func:`fly` drives it with the run's
     controller; the gymnasium environment drives it with an agent's actions.
+
+    A flight pickles (with its run), so that a landing can be saved part-way and resumed.
     """
+
+    _compiled_calls = ("_air_data", "_rk4")  # resolved again on unpickling
 
     def __init__(self, run: Run):
         self.run = run
@@ -122,8 +126,17 @@ class Flight:
         self.k = 0
         self._truth: Truth | None = None
         self._observation: Observation | None = None
-        # The kernels of every step, called without the dispatcher's type resolution (its
-        # NamedTuple arguments cost a few microseconds a call): compiled.entry_point.
+        self._resolve_calls()
+
+    def __setstate__(self, state: dict) -> None:
+        super().__setstate__(state)
+        # A pickle copies a view: the controller's part of the prediction is one again.
+        self._preview = self.prediction[: self.run.controller.horizon + 1]
+
+    def _resolve_calls(self) -> None:
+        """The kernels of every step, called without the dispatcher's type resolution (its
+        NamedTuple arguments cost a few microseconds a call): compiled.entry_point."""
+        run = self.run
         self._air_data = entry_point(true_air_data, self.state, 0.0, 0.0, run.problem)
         self._rk4 = entry_point(rk4_step, self.state, self.applied, 0.0, 0.0, run.plant,
                                 run.dt_s, run.substeps, self.state)  # fmt: skip
