@@ -45,7 +45,9 @@ class CompiledCalls:
     _compiled_calls: tuple[str, ...] = ()
 
     def _resolve_calls(self) -> None:
-        raise NotImplementedError
+        """Set the attributes named in ``_compiled_calls`` (each class defines how; its
+        ``__init__`` calls it too)."""
+        raise NotImplementedError(f"{type(self).__name__} must define _resolve_calls")
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
