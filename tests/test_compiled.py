@@ -4,9 +4,11 @@ the landing loop's per-step kernels called that way."""
 from __future__ import annotations
 
 import pickle
+from copy import deepcopy
 from typing import NamedTuple
 
 import numpy as np
+import pytest
 from numba import njit
 from numba.core.registry import CPUDispatcher
 
@@ -126,16 +128,33 @@ def test_the_loop_steps_through_the_compiled_entries():
         assert counts == dict.fromkeys(spies, 5), (name, counts)
 
 
-def test_a_flight_pickles_part_way_and_flies_on_as_the_original():
+def _not_on_a_deep_copy(self):
+    raise AssertionError(f"a deep copy resolved the entry points of {type(self).__name__}")
+
+
+@pytest.mark.parametrize("how", ["pickle", "deepcopy"])
+def test_a_flight_saved_part_way_flies_on_as_the_original(how, monkeypatch):
     """A flight saved after 30 steps (its run, controller, streams and log with it) and
-    loaded again flies the next 40 steps to the same states, bit for bit."""
+    loaded again, or deep-copied, flies the next 40 steps to the same states, bit for
+    bit; a deep copy shares the entry points instead of resolving them again."""
     for name in ("capf-improved", "mppi"):
         run = build_run(cl.ScenarioConfig(), 5, name)
         flight = Flight(run)
         run.controller.reset(flight.applied.copy())
         for _ in range(30):
             flight.apply(*run.controller.step(flight.observe()))
-        copy = pickle.loads(pickle.dumps(flight))
+        if how == "pickle":
+            copy = pickle.loads(pickle.dumps(flight))
+        else:
+            with monkeypatch.context() as patch:
+                for owner in (Flight, type(run.environment), type(run.predictor),
+                              type(run.controller)):  # fmt: skip
+                    patch.setattr(owner, "_resolve_calls", _not_on_a_deep_copy)
+                copy = deepcopy(flight)
+            assert copy._rk4 is flight._rk4
+            assert copy.run.environment._step is run.environment._step
+            assert copy.run.controller._kernel is run.controller._kernel
+        assert copy.run.controller is not run.controller
         for _ in range(40):
             flight.apply(*run.controller.step(flight.observe()))
             copy.apply(*copy.run.controller.step(copy.observe()))

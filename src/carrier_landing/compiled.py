@@ -14,6 +14,7 @@ passes arrays it owns and parameters fixed for the run.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 
 import numba
@@ -39,8 +40,8 @@ def entry_point(dispatcher, *args) -> Callable:
 class CompiledCalls:
     """A mixin for objects that keep entry points in attributes: the names listed in
     ``_compiled_calls`` are left out of a pickle (a compiled function cannot be pickled) and
-    resolved again by the class's ``_resolve_calls()`` when the object is unpickled or
-    copied, so such an object pickles as it would without them."""
+    resolved again by the class's ``_resolve_calls()`` when the object is unpickled, so such
+    an object pickles as it would without them; a deep copy shares them."""
 
     _compiled_calls: tuple[str, ...] = ()
 
@@ -58,3 +59,15 @@ class CompiledCalls:
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._resolve_calls()
+
+    def __deepcopy__(self, memo: dict):
+        """A deep copy keeps the entry points, which depend only on types the copy shares
+        (resolving them again took ~0.2 ms for the environment, copied at every preview of
+        the oracle's truth preview)."""
+        new = type(self).__new__(type(self))
+        memo[id(self)] = new
+        new.__dict__.update(copy.deepcopy(self.__getstate__(), memo))
+        for name in self._compiled_calls:
+            if name in self.__dict__:
+                new.__dict__[name] = self.__dict__[name]
+        return new

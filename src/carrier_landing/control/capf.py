@@ -190,12 +190,9 @@ class CapfController(CompiledCalls):
             "systematic"] else n))  # fmt: skip
         self.workspace = allocate_workspace(n, h)
         self._soft_inputs = settings.input_constraints == INPUTS_SOFT
-        self._compile()
+        self._resolve_calls()
 
     def _resolve_calls(self) -> None:
-        self._compile()
-
-    def _compile(self) -> None:
         """Run the kernel once on a scratch two-particle, one-step solve: the argument
         types of a real solve, so the kernel is compiled (or loaded from the cache) and the
         threads started, with no draw from ``rng`` and nothing of this controller changed."""

@@ -127,12 +127,9 @@ class MppiController(CompiledCalls):
         self._noise = np.zeros((k, h, 2))
         self.workspace = allocate_mppi_workspace(k, h)
         self.reset(np.array([problem.delta_e_trim, problem.delta_t_trim]))
-        self._compile()
+        self._resolve_calls()
 
     def _resolve_calls(self) -> None:
-        self._compile()
-
-    def _compile(self) -> None:
         """Run the kernel once on a scratch two-sample, one-step iteration with the argument
         types of a real one: compiled (or loaded) with nothing drawn or changed."""
         p = self.problem

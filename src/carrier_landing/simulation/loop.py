@@ -120,7 +120,6 @@ class Flight(CompiledCalls):
         self.count = _Counters()
         # At least one step ahead: the wave-off monitor takes the deck rate from it.
         self.prediction = np.zeros(max(run.controller.horizon, 1) + 1)
-        self._preview = self.prediction[: run.controller.horizon + 1]  # the controller's part
         self.airspeed = run.reference_speed_mps
         self.status: Status | None = None
         self.k = 0
@@ -128,10 +127,11 @@ class Flight(CompiledCalls):
         self._observation: Observation | None = None
         self._resolve_calls()
 
-    def __setstate__(self, state: dict) -> None:
-        super().__setstate__(state)
-        # A pickle copies a view: the controller's part of the prediction is one again.
-        self._preview = self.prediction[: self.run.controller.horizon + 1]
+    @property
+    def _preview(self) -> np.ndarray:
+        """The controller's part of the prediction (a view: derived, not stored, since a
+        pickle or a deep copy would turn a stored view into a separate array)."""
+        return self.prediction[: self.run.controller.horizon + 1]
 
     def _resolve_calls(self) -> None:
         """The kernels of every step, called without the dispatcher's type resolution (its
