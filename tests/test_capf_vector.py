@@ -165,7 +165,8 @@ def test_the_model_and_cost_passes_compile_to_simd_code():
     """Each of the RK4 and cost passes calls no library maths and, on an AVX2 machine, is
     a packed SIMD loop (a pass that falls back to scalar code still passes the tests
     above, only slower: this catches a change that silently stops the vectoriser, such as
-    a branch out of the loop, a tuple indexed by a loop variable or a library call)."""
+    a branch out of the loop, a tuple indexed by a loop variable or a library call); on an
+    AVX-512 machine, with 512-bit vectors (the passes call ``vecmath.wide_vectors``)."""
     c = make_controller(16, (0.02, 0.04), 2.0)
     c.step(observe(start_state(1.0), np.zeros(c.horizon + 1)))
     inputs = CapfInputs(1.0, *([np.zeros(1)] * 3), -11.0, 0.3, *([np.zeros((1, 1, 1))] * 2),
@@ -179,9 +180,13 @@ def test_the_model_and_cost_passes_compile_to_simd_code():
         calls = set(re.findall(r"call [^@]*@([A-Za-z_][\w.]*)", compiled.inspect_llvm(sig)))
         libm = {c for c in calls if re.match(r"(llvm\.)?(exp|sin|cos|atan2|log1p)(\.|$)", c)}
         assert not libm, libm
-        if "+avx2" in ll.get_host_cpu_features().flatten():
+        features = ll.get_host_cpu_features().flatten()
+        if "+avx2" in features:
             packed = len(re.findall(r"pd\s+%[yz]mm", compiled.inspect_asm(sig)))
             assert packed > 150, (compiled.__name__, packed)
+        if "+avx512f" in features:  # vecmath.wide_vectors: 8 particles per instruction
+            wide = len(re.findall(r"pd\s+%zmm", compiled.inspect_asm(sig)))
+            assert wide > 150, (compiled.__name__, wide)
 
 
 @njit(fastmath=FASTMATH, error_model="numpy")

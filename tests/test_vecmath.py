@@ -201,3 +201,55 @@ def test_a_loop_over_them_calls_no_library_function():
     if "+avx2" in ll.get_host_cpu_features().flatten():
         asm = _active.inspect_asm(sig)
         assert len(re.findall(r"pd\s+%[yz]mm", asm)) > 50
+
+
+def _sum_of_exps(x, out):
+    for i in range(x.shape[0]):
+        j = np.uint64(i)
+        out[j] = vm.exp(x[j]) + vm.sin(x[j])
+
+
+@njit(error_model="numpy")
+def _wide_loop(x, out):
+    vm.wide_vectors()  # the same loop as _sum_of_exps: the mark must be where the loop is
+    for i in range(x.shape[0]):
+        j = np.uint64(i)
+        out[j] = vm.exp(x[j]) + vm.sin(x[j])
+
+
+_narrow_loop = njit(error_model="numpy")(_sum_of_exps)
+
+
+def _attributes(compiled, name):
+    """The LLVM attributes (inline and from its attribute groups) of each definition of
+    ``name`` in ``compiled``'s IR, leaving out its Python and C wrappers."""
+    llvm_ir = compiled.inspect_llvm(compiled.signatures[0])
+    groups = dict(re.findall(r"^attributes (#\d+) = \{(.*)\}$", llvm_ir, re.MULTILINE))
+    out = []
+    for definition in llvm_ir.split("\ndefine ")[1:]:
+        line = definition.split("\n", 1)[0]
+        if name in line and "cpython" not in line and "cfunc" not in line:
+            out.append(line + " " + " ".join(groups.get(g, "") for g in re.findall(r"#\d+", line)))
+    return out
+
+
+def test_wide_vectors_marks_its_function_only_and_changes_no_number(rng):
+    """``wide_vectors()`` sets LLVM's ``prefer-vector-width`` to 512 on the function that
+    calls it and on no other, and the loop gives the same bits as without it; on an
+    AVX-512 machine that loop is compiled to 512-bit packed arithmetic and the other to
+    none (LLVM's default for these CPUs is 256-bit). The mark acts where the loop is
+    compiled: a loop in a helper that is not marked keeps the default width."""
+    x = rng.uniform(-5.0, 5.0, 1000)
+    narrow, wide = np.empty_like(x), np.empty_like(x)
+    _narrow_loop(x, narrow)
+    _wide_loop(x, wide)
+    assert np.array_equal(narrow, wide)
+    wide_defs = _attributes(_wide_loop, "_wide_loop")
+    narrow_defs = _attributes(_narrow_loop, "_sum_of_exps")
+    assert len(wide_defs) == len(narrow_defs) == 1
+    assert '"prefer-vector-width"="512"' in wide_defs[0]
+    assert "prefer-vector-width" not in narrow_defs[0]
+    if "+avx512f" in ll.get_host_cpu_features().flatten():
+        zmm = {f: len(re.findall(r"pd\s+%zmm", f.inspect_asm(f.signatures[0])))
+               for f in (_narrow_loop, _wide_loop)}  # fmt: skip
+        assert zmm[_wide_loop] > 20 and zmm[_narrow_loop] == 0, zmm

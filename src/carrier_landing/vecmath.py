@@ -64,6 +64,29 @@ def _float_from_bits(typingctx, bits):
     return sig, codegen
 
 
+@intrinsic
+def wide_vectors(typingctx):
+    """Let LLVM use the widest vectors of the CPU (512-bit on AVX-512) in the function that
+    calls this (its LLVM attribute ``"prefer-vector-width"="512"``; generates no code).
+
+    LLVM's default for the AVX-512 CPUs of recent years is to prefer 256-bit vectors in
+    auto-vectorised loops, and Numba sets that for the whole process. The attribute changes
+    it for one compiled function only; on a CPU without AVX-512 it changes nothing. It acts
+    where LLVM vectorises the loop: in the compiled function that holds the loop, which
+    Numba optimises before linking it into its callers, so marking a caller instead does
+    nothing (``tests/test_vecmath.py``). The numbers are those of the 256-bit code: each
+    particle's arithmetic is the same, only more particles share an instruction.
+    """
+
+    def codegen(context, builder, signature, args):
+        # llvmlite's attribute set accepts only its list of named attributes; this one is
+        # an LLVM string attribute, which it writes out as given.
+        set.add(builder.function.attributes, '"prefer-vector-width"="512"')
+        return context.get_dummy_value()
+
+    return types.none(), codegen
+
+
 @_kernel
 def _pow2(k):
     """``2.0 ** k`` for an integral float ``-1022 <= k <= 1023`` built from its bits."""

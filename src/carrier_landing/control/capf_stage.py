@@ -10,8 +10,10 @@ and log-weight); the first and the last run over a range of particles.
 
 * ``settings.vectorised`` (the default): in passes over ``workspace.lanes``, one row per
   quantity and one column per particle: the moves (a scalar loop, indexed by parent), each
-  RK4 substep and the cost (loops LLVM compiles to SIMD code, 4 or 8 particles at a time:
-  their maths is :mod:`carrier_landing.vecmath`'s, without a library call or a branch), the
+  RK4 substep and the cost (loops LLVM compiles to SIMD code, 4 particles at a time with
+  AVX2 and 8 with AVX-512, which the two passes ask for with
+  :func:`~carrier_landing.vecmath.wide_vectors`; their maths is
+  :mod:`carrier_landing.vecmath`'s, without a library call or a branch), the
   bookkeeping (scalar); with ``settings.parallel`` in chunks of :data:`_CHUNK` particles on
   all cores;
 * otherwise particle by particle (the reference path), on one core or all.
@@ -40,7 +42,7 @@ from carrier_landing.control.capf_types import (
 )
 from carrier_landing.control.problem import project_control
 from carrier_landing.control.rollout import stage_cost_penalty, stage_transition
-from carrier_landing.vecmath import INLINE_OPTIONS
+from carrier_landing.vecmath import INLINE_OPTIONS, wide_vectors
 
 # The kernels' fast-math flags: LLVM fast-math without ``nnan`` / ``ninf``, so that the
 # ``isfinite`` checks and the fallback still work.
@@ -215,6 +217,7 @@ def _forward_stage_vector(s, problem, aircraft, inputs, ws, t, scales, start, st
 def _rk4_lanes(lanes, start, stop, wind_x, wind_h, aircraft, h):
     """One RK4 substep of length ``h`` of particles ``start .. stop-1``, in place (a SIMD
     loop)."""
+    wide_vectors()
     for i in range(stop - start):
         j = np.uint64(start + i)  # unsigned: no negative-index wraparound (it stops SIMD)
         state = (lanes[0, j], lanes[1, j], lanes[2, j], lanes[3, j], lanes[4, j], lanes[5, j])
@@ -234,6 +237,7 @@ def _rk4_lanes(lanes, start, stop, wind_x, wind_h, aircraft, h):
 def _cost_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, wind_h):
     """The stage cost and barrier penalty of particles ``start .. stop-1`` at the state
     reached (a SIMD loop over :func:`~carrier_landing.control.rollout.stage_cost_penalty`)."""
+    wide_vectors()
     for i in range(stop - start):
         j = np.uint64(start + i)  # unsigned: no negative-index wraparound (it stops SIMD)
         state = (lanes[0, j], lanes[1, j], lanes[2, j], lanes[3, j], lanes[4, j], lanes[5, j])
