@@ -8,7 +8,8 @@ streamed to disk.
 
 Target (issue 5): 1000 landings in at most 3 minutes with 2 workers (>= 333 per minute).
 
-Run: ``.venv/bin/python benchmarks/bench_campaign.py [--runs 1000]``
+Run: ``.venv/bin/python benchmarks/bench_campaign.py [--runs 1000] [--workers 0 1 2]``
+(``--workers 2`` alone times the target's configuration; 0 is the serial loop).
 """
 
 from __future__ import annotations
@@ -26,20 +27,22 @@ from carrier_landing.config import ScenarioConfig
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--runs", type=int, default=1000)
+    parser.add_argument(
+        "--workers", type=int, nargs="+", default=[0, 1, 2], choices=[0, 1, 2],
+        help="executors to time: 0 serial, 1 or 2 Dask workers (default: all three)",
+    )  # fmt: skip
     args = parser.parse_args()
+    labels = {0: "serial (in-process)", 1: "dask, 1 worker", 2: "dask, 2 workers"}
     scenario = ScenarioConfig()
     print(f"capf-improved landings, moderate wind, {args.runs} runs per configuration")
     print(
-        f"{'executor':18s} {'time':>9s} {'landings/min':>13s} {'vs serial':>10s} "
+        f"{'executor':18s} {'time':>9s} {'landings/min':>13s} {'vs first':>10s} "
         f"{'client peak RSS':>16s}"
     )
-    serial_rate = None
+    first_rate = None
     with tempfile.TemporaryDirectory() as tmp:
-        for label, workers in (
-            ("serial (in-process)", 0),
-            ("dask, 1 worker", 1),
-            ("dask, 2 workers", 2),
-        ):
+        for workers in sorted(set(args.workers)):
+            label = labels[workers]
             start = time.perf_counter()
             result = run_campaign(
                 scenario,
@@ -53,14 +56,15 @@ def main() -> None:
             )
             elapsed = time.perf_counter() - start
             rate = result.runs_done / elapsed * 60.0
-            serial_rate = serial_rate or rate
+            first_rate = first_rate or rate
             rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
             print(
-                f"{label:18s} {elapsed:7.1f} s {rate:13.0f} {rate / serial_rate:9.2f}x "
+                f"{label:18s} {elapsed:7.1f} s {rate:13.0f} {rate / first_rate:9.2f}x "
                 f"{rss_mb:13.0f} MB",
                 flush=True,
             )
-    print("(RSS is the peak so far of this process: it includes the serial runs.)")
+    print("(RSS is the peak so far of this process: it includes the earlier executors' runs;")
+    print(" 'vs first' is the rate over the first executor timed.)")
 
 
 if __name__ == "__main__":
