@@ -16,7 +16,7 @@ import pytest
 from typer.testing import CliRunner
 
 from carrier_landing.campaign.campaign import run_campaign
-from carrier_landing.campaign.runner import run_seed
+from carrier_landing.campaign.runner import chunks, run_seed
 from carrier_landing.campaign.stats import bootstrap_mean_interval, wilson_interval
 from carrier_landing.cli import app
 from carrier_landing.config import ScenarioConfig, with_overrides
@@ -354,11 +354,21 @@ def test_a_controller_that_cannot_be_built_is_refused_before_anything_is_written
     assert not (tmp_path / "c").exists()
 
 
+def test_chunks_hold_every_task_once_in_order_and_the_last_ones_alone():
+    """The campaign's Dask tasks: chunks of a few runs, and the last runs one per task so
+    that the workers finish together."""
+    tasks = list(range(23))
+    sizes = {tail: [len(c) for c in chunks(tasks, 5, tail)] for tail in (0, 4, 30)}
+    assert sizes == {0: [5, 5, 5, 5, 3], 4: [5, 5, 5, 4, 1, 1, 1, 1], 30: [1] * 23}
+    for tail in sizes:
+        assert [t for c in chunks(tasks, 5, tail) for t in c] == tasks
+
+
 INJECT = """
 import sys
 
 import carrier_landing.campaign.runner as runner
-from carrier_landing.campaign.runner import run_seed
+from carrier_landing.campaign.runner import chunks, run_seed
 
 real = runner.simulate
 bad_seed = run_seed({seed}, {wind!r}, {run})

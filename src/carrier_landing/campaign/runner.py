@@ -140,9 +140,15 @@ def run_chunk(
     return [run_one(scenarios[s], c, w, r, base_seed) for s, c, w, r in tasks]
 
 
-def chunks(tasks: list, size: int) -> Iterable[list]:
-    for i in range(0, len(tasks), size):
-        yield tasks[i : i + size]
+def chunks(tasks: list, size: int, tail: int = 0) -> Iterable[list]:
+    """``tasks`` in chunks of ``size``, the last ``tail`` of them one by one (so that the
+    workers finish together: a chunk of several landings left to the end keeps one worker
+    busy while the others wait)."""
+    bulk = max(0, len(tasks) - tail)
+    for i in range(0, bulk, size):
+        yield tasks[i : min(i + size, bulk)]
+    for i in range(bulk, len(tasks)):
+        yield tasks[i : i + 1]
 
 
 def connect(scheduler: str):
@@ -192,7 +198,8 @@ def execute(
     chunk_size: int | None = None,
 ) -> None:
     """Run ``tasks`` (``scenarios``: name -> the scenario's data) and call
-    ``on_result(row)`` for each finished run, as they finish."""
+    ``on_result(row)`` for each finished run, as they finish. ``chunk_size``: runs per
+    Dask task (default: up to 8, and the last ``2 x workers`` runs one per task)."""
     if not tasks:
         return
     if scheduler is None and workers == 0:
@@ -208,7 +215,7 @@ def execute(
         paths = importable_paths()
         futures = [
             client.submit(run_chunk, data_future, chunk, base_seed, paths, pure=False)
-            for chunk in chunks(tasks, size)
+            for chunk in chunks(tasks, size, tail=2 * n_workers if chunk_size is None else 0)
         ]
         for future in as_completed(futures):
             for row in future.result():
