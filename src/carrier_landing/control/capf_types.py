@@ -168,6 +168,11 @@ class CapfWorkspace(NamedTuple):
         smoothed_next: scratch of the backward pass, ``(N,)``.
         scratch: normalised weights / log-kernel scratch, ``(N,)``.
         indices: resampling indices, ``(N,)`` int.
+        classes: FFBSm's classes of identical states at one ``t``, ``(3, N)`` int: the
+            first (lowest-index) particle of ``j``'s class, or -1 where the state is not
+            equal to itself (NaN); the next particle of the class, or -1; the last one
+            so far (of a first particle).
+        buckets: the hash table that finds the classes, a power of two ``>= 2N`` int.
         info: the diagnostics, ``(len(INFO_NAMES),)`` (:data:`INFO`).
         control: the control of the solve, ``(2,)``.
         lanes: the stage being built in the vectorised forward stage, one row per
@@ -190,6 +195,8 @@ class CapfWorkspace(NamedTuple):
     smoothed_next: np.ndarray
     scratch: np.ndarray
     indices: np.ndarray
+    classes: np.ndarray
+    buckets: np.ndarray
     info: np.ndarray
     control: np.ndarray
     lanes: np.ndarray
@@ -214,6 +221,8 @@ def allocate_workspace(num_particles: int, horizon: int) -> CapfWorkspace:
         smoothed_next=np.zeros(n),
         scratch=np.zeros(n),
         indices=np.zeros(n, dtype=np.int64),
+        classes=np.zeros((3, n), dtype=np.int64),
+        buckets=np.zeros(1 << (2 * n - 1).bit_length(), dtype=np.int64),
         info=np.zeros(NUM_INFO),
         control=np.zeros(2),
         lanes=np.zeros((12, whole_lane_blocks(n))),
