@@ -16,7 +16,7 @@ import pytest
 from typer.testing import CliRunner
 
 from carrier_landing.campaign.campaign import run_campaign
-from carrier_landing.campaign.runner import chunks, run_seed
+from carrier_landing.campaign.runner import chunks, plan_chunks, run_seed
 from carrier_landing.campaign.stats import bootstrap_mean_interval, wilson_interval
 from carrier_landing.cli import app
 from carrier_landing.config import ScenarioConfig, with_overrides
@@ -362,13 +362,19 @@ def test_chunks_hold_every_task_once_in_order_and_the_last_ones_alone():
     assert sizes == {0: [5, 5, 5, 5, 3], 4: [5, 5, 5, 4, 1, 1, 1, 1], 30: [1] * 23}
     for tail in sizes:
         assert [t for c in chunks(tasks, 5, tail) for t in c] == tasks
+    # What a campaign sends: 1000 runs on 2 workers in eights, the last 4 alone; a given
+    # chunk size for every chunk.
+    planned = [len(c) for c in plan_chunks(list(range(1000)), 2)]
+    assert planned == [8] * 124 + [4] + [1] * 4
+    assert [len(c) for c in plan_chunks(list(range(10)), 2, chunk_size=3)] == [3, 3, 3, 1]
+    assert [len(c) for c in plan_chunks(list(range(10)), 2, chunk_size=0)] == [1] * 10
 
 
 INJECT = """
 import sys
 
 import carrier_landing.campaign.runner as runner
-from carrier_landing.campaign.runner import chunks, run_seed
+from carrier_landing.campaign.runner import chunks, plan_chunks, run_seed
 
 real = runner.simulate
 bad_seed = run_seed({seed}, {wind!r}, {run})

@@ -97,11 +97,24 @@ CASES = {
         dict(improved=False, threshold=1.0, held_importance_sampling=False),
         True,
     ),
+    "traditional, a move at every stage": (
+        dict(improved=False, threshold=1.0, control_horizon=8),
+        False,
+    ),
 }
 
 
+def _plant_copy(ws, t, rng):
+    """Give particle ``b`` at ``t`` the state of particle ``a`` (and its children their
+    starting state), keeping ``b``'s own move: a class whose members' moves differ, where
+    the move density (incremental or i.i.d.) and the held-move check decide."""
+    a, b = rng.choice(50, 2, replace=False)
+    ws.states[t, b] = ws.states[t, a]
+    ws.jittered_states[t + 1, ws.resampled[t] == b] = ws.states[t, a]
+
+
 @pytest.mark.parametrize("case", CASES)
-@pytest.mark.parametrize("poison", [None, np.nan, np.inf])
+@pytest.mark.parametrize("poison", [None, np.nan, np.inf, "copy"])
 def test_unjittered_backward_step_is_the_full_one(case, poison):
     settings, copies = CASES[case]
     c = make_controller(50, (0.02, 0.05), 2.0, "ffbsm", seed=5, **settings)
@@ -112,7 +125,9 @@ def test_unjittered_backward_step_is_the_full_one(case, poison):
         rng = np.random.default_rng(int(10 * dh) + 20)
         for t in range(c.horizon - 1, 0, -1):
             ws.smoothed[:] = rng.dirichlet(np.ones(50))
-            if poison is not None:  # in the state and in its children's starting state
+            if poison == "copy":
+                _plant_copy(ws, t, rng)
+            elif poison is not None:  # in the state and in its children's starting state
                 k, d = rng.integers(50), rng.integers(6)
                 ws.states[t, k, d] = poison
                 ws.jittered_states[t + 1, ws.resampled[t] == k, d] = poison
@@ -121,7 +136,7 @@ def test_unjittered_backward_step_is_the_full_one(case, poison):
             np.testing.assert_allclose(fast, full, rtol=4 * 50 * np.finfo(float).eps, atol=0)
             first = ws.classes[0, :50]
             shared += int(((first >= 0) & (first != np.arange(50))).sum())
-    assert (shared > 0) == copies  # classes of more than one particle where expected
+    assert (shared > 0) == (copies or poison == "copy")  # classes of several particles
 
 
 @njit(fastmath=FASTMATH, error_model="numpy")
@@ -144,3 +159,35 @@ def test_a_sum_that_overflows_is_left_to_the_full_step():
     _kernel_step(c.settings, c.problem, 3, ws, kernel)
     np.testing.assert_array_equal(kernel, full)
     assert not np.array_equal(fast, full, equal_nan=True)  # what declining avoids
+
+
+def test_the_kernel_takes_the_classes_without_jitter_and_the_full_step_with_it():
+    """``ffbsm_backward_step`` (what the kernel calls) builds the classes without state
+    jitter, and leaves them alone with jitter (every pair then has a density)."""
+    c = make_controller(50, (0.02, 0.05), 2.0, "ffbsm", seed=5)
+    c.step(observe(start_state(1.0), np.zeros(c.horizon + 1)))
+    ws = c.workspace
+    out = np.empty(50)
+    for jittered, touched in ((False, True), (True, False)):
+        ws.classes[:] = -7
+        _kernel_step_jitter(c.settings, c.problem, 3, ws, jittered, out)
+        assert (ws.classes[0, :50] != -7).any() == touched
+
+
+@njit(fastmath=FASTMATH, error_model="numpy")
+def _kernel_step_jitter(s, problem, t, ws, jittered, out):
+    ffbsm_backward_step(s, problem, t, ws, jittered, np.full(6, 0.01 if jittered else 0.0))
+    out[:] = ws.smoothed_next
+
+
+def test_no_weight_left_gives_the_filtering_weights():
+    """Every smoothed weight at ``t + 1`` zero: the step returns the filtering weights at
+    ``t`` (both steps; 0 / 0 would be NaN)."""
+    c = make_controller(50, (0.02, 0.05), 2.0, "ffbsm", seed=5)
+    c.step(observe(start_state(1.0), np.zeros(c.horizon + 1)))
+    ws = c.workspace
+    ws.smoothed[:] = 0.0
+    fast, full = np.empty(50), np.empty(50)
+    assert _both(c.settings, c.problem, 3, ws, fast, full)
+    np.testing.assert_array_equal(fast, ws.weights[3])
+    np.testing.assert_array_equal(full, ws.weights[3])

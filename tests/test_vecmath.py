@@ -220,6 +220,15 @@ def _wide_loop(x, out):
 _narrow_loop = njit(error_model="numpy")(_sum_of_exps)
 
 
+# AVX-512 CPUs whose LLVM tuning prefers 256-bit vectors (LLVM's X86 "prefer-256-bit"
+# tuning): there an unmarked loop gets none.
+PREFER_256_BIT = {
+    "skylake-avx512", "cascadelake", "cooperlake", "cannonlake", "icelake-client",
+    "icelake-server", "tigerlake", "rocketlake", "alderlake", "sapphirerapids",
+    "emeraldrapids", "graniterapids", "graniterapids-d",
+}  # fmt: skip
+
+
 def _attributes(compiled, name):
     """The LLVM attributes (inline and from its attribute groups) of each definition of
     ``name`` in ``compiled``'s IR, leaving out its Python and C wrappers."""
@@ -252,4 +261,6 @@ def test_wide_vectors_marks_its_function_only_and_changes_no_number(rng):
     if "+avx512f" in ll.get_host_cpu_features().flatten():
         zmm = {f: len(re.findall(r"pd\s+%zmm", f.inspect_asm(f.signatures[0])))
                for f in (_narrow_loop, _wide_loop)}  # fmt: skip
-        assert zmm[_wide_loop] > 20 and zmm[_narrow_loop] == 0, zmm
+        assert zmm[_wide_loop] > 20, zmm
+        if ll.get_host_cpu_name() in PREFER_256_BIT:
+            assert zmm[_narrow_loop] == 0, zmm

@@ -151,6 +151,16 @@ def chunks(tasks: list, size: int, tail: int = 0) -> Iterable[list]:
         yield tasks[i : i + 1]
 
 
+def plan_chunks(tasks: list, n_workers: int, chunk_size: int | None = None) -> list[list]:
+    """The Dask tasks of a campaign: ``chunk_size`` runs each when given (> 0); otherwise
+    up to 8 (a quarter of each worker's share at most), and the last ``2 x n_workers``
+    runs one per task."""
+    if chunk_size is not None and chunk_size > 0:
+        return list(chunks(tasks, chunk_size))
+    size = max(1, min(8, len(tasks) // (4 * n_workers) or 1))
+    return list(chunks(tasks, size, tail=2 * n_workers))
+
+
 def connect(scheduler: str):
     """A client of the Dask scheduler at ``scheduler``; a clear error within 5 s if none."""
     from dask.distributed import Client
@@ -199,7 +209,7 @@ def execute(
 ) -> None:
     """Run ``tasks`` (``scenarios``: name -> the scenario's data) and call
     ``on_result(row)`` for each finished run, as they finish. ``chunk_size``: runs per
-    Dask task (default: up to 8, and the last ``2 x workers`` runs one per task)."""
+    Dask task (:func:`plan_chunks`)."""
     if not tasks:
         return
     if scheduler is None and workers == 0:
@@ -210,12 +220,11 @@ def execute(
 
     with connect(scheduler) if scheduler is not None else local_client(workers) as client:
         n_workers = max(1, len(client.scheduler_info().get("workers", {})) or workers or 1)
-        size = chunk_size or max(1, min(8, len(tasks) // (4 * n_workers) or 1))
         data_future = client.scatter(scenarios, broadcast=True)
         paths = importable_paths()
         futures = [
             client.submit(run_chunk, data_future, chunk, base_seed, paths, pure=False)
-            for chunk in chunks(tasks, size, tail=2 * n_workers if chunk_size is None else 0)
+            for chunk in plan_chunks(tasks, n_workers, chunk_size)
         ]
         for future in as_completed(futures):
             for row in future.result():

@@ -294,7 +294,8 @@ def _state_classes(states, n, classes, buckets):
     component ``==``): ``classes[0, l]`` is the lowest index of ``l``'s class (-1 where
     ``l``'s state is not equal to itself: NaN), ``classes[1, l]`` the next higher index of
     the class (-1 at its last). In O(N): a hash table (``buckets``, open addressing) on
-    ``x``, so only particles whose ``x`` hashes alike are compared."""
+    ``x``, so only particles whose ``x`` hashes alike are compared (particles of equal
+    ``x`` but different states probe one after another: slower, never wrong)."""
     first, following, last = classes[0], classes[1], classes[2]
     mask = buckets.shape[0] - 1
     for b in range(buckets.shape[0]):
@@ -340,13 +341,16 @@ def _normalise_smoothed(smoothed, filtered, n):
 
 @register_jitable
 def _ffbsm_step_unjittered(s, t, ws):
-    """:func:`_ffbsm_step` without state jitter, in O(N log N): ``K(l, j)`` is zero unless
+    """:func:`_ffbsm_step` without state jitter: ``K(l, j)`` is zero unless
     ``x_t^l`` equals ``x~_t^j``, which is the parent's state ``x_t^{p_j}`` copied, so the
     sums over ``l`` run over the parent's class of identical states only
     (:func:`_state_classes`), in index order (``exp(0) = 1`` written as such: the same
-    number). The terms left out are exact zeros of the
-    full sums, so the result is the same up to round-off (fast-math may round the two
-    compiled loops differently: ``tests/test_ffbsm_classes.py``). Returns False, with
+    number). The work is the sum over ``j`` of its parent's class size: O(N) when states
+    are distinct (the default held moves without resampling), up to N^2 when resampled
+    copies fill a class (Algorithm 1's threshold 1 with held moves). The terms left out
+    are exact zeros of the full sums, so the result is the same up to round-off (fast-math
+    may round the two compiled loops differently: ``tests/test_ffbsm_classes.py``).
+    Returns False, with
     ``ws.smoothed_next`` unfinished, where a ``sw_j / D_j`` is not finite, whose zero terms
     the full sums would turn into NaN: the caller then runs :func:`_ffbsm_step`."""
     n = s.num_particles
