@@ -77,8 +77,9 @@ def test_first_move_is_the_smoothing_marginal_mean(marginals, smoother, threshol
     assert abs(smooth[0] - filtered[0]) > 2 * q * se[0]
 
 
+@pytest.mark.parametrize("moves", [3, 1])
 @pytest.mark.parametrize("jitter", [JITTER, (0.0,) * 6, (0.01, 0.0, 0.025, 0.0, 2.5e-4, 0.0)])
-def test_ffbsm_weights_are_eqs_26_28_on_the_particle_system(jitter):
+def test_ffbsm_weights_are_eqs_26_28_on_the_particle_system(jitter, moves):
     """The backward pass written out from the paper's Eqs. 26-28 (with the index fix of
     docs/control.md) on the particles the forward pass produced: ``W_{t|H}^i = W_t^i sum_j
     W_{t+1|H}^j K(i, j) / sum_l W_t^l K(l, j)``, with ``K(i, j)`` the Gaussian density of
@@ -86,13 +87,15 @@ def test_ffbsm_weights_are_eqs_26_28_on_the_particle_system(jitter):
     i's *projected* move, each channel with its own std. An input box just above trim makes
     the projection move many draws, so raw and projected moves differ. Without jitter the
     state factor is a Dirac: 1 where the jittered state equals the parent's, else 0 (per
-    component: a component without jitter is a Dirac factor among Gaussian ones)."""
+    component: a component without jitter is a Dirac factor among Gaussian ones). With one
+    move (``moves = 1``) the later steps hold it, and the move factor is a Dirac too: 1
+    where particle j holds particle i's move, else 0."""
     from capf_oracles import PROBLEM
 
     n, horizon, std = 40, 3, np.array([0.02, 0.05])
     narrow = PROBLEM._replace(delta_e_max=TRIM.delta_e + 0.01, delta_t_max=TRIM.delta_t + 0.03)
     c = make_controller(
-        n, std, 5.0, "ffbsm", 0.5, seed=8, horizon=horizon, control_horizon=horizon,
+        n, std, 5.0, "ffbsm", 0.5, seed=8, horizon=horizon, control_horizon=moves,
         jitter=jitter, problem=narrow,
     )  # fmt: skip
     c.step(observe(X0, np.zeros(horizon + 1)))
@@ -108,8 +111,12 @@ def test_ffbsm_weights_are_eqs_26_28_on_the_particle_system(jitter):
         log_state = -0.5 * ((diff[:, :, noisy] / jitter[noisy]) ** 2).sum(axis=2)
         exact = (diff[:, :, ~noisy] == 0.0).all(axis=2)
         log_state = np.where(exact, log_state, -np.inf)
-        du = (UR[t + 1][None, :, :] - UC[t][:, None, :]) / std
-        log_k = log_state - 0.5 * (du**2).sum(axis=2)
+        if t < moves:
+            du = (UR[t + 1][None, :, :] - UC[t][:, None, :]) / std
+            log_k = log_state - 0.5 * (du**2).sum(axis=2)
+        else:  # the move held: particle j's move is particle l's
+            held = (UC[t + 1][None, :, :] == UC[t][:, None, :]).all(axis=2)
+            log_k = np.where(held, log_state, -np.inf)
         k = np.exp(log_k - log_k.max(axis=0, keepdims=True))
         denom = LW[t] @ k  # sum_l W_t^l K(l, j)
         smoothed = LW[t] * (k @ (smoothed / denom))

@@ -1,5 +1,6 @@
-"""FFBSm without state jitter in O(N) (``capf_kernel._ffbsm_step_unjittered``): the same
-numbers as the backward step over all N^2 pairs (``_ffbsm_step``) up to round-off.
+"""FFBSm without state jitter by classes of identical states
+(``capf_ffbsm._ffbsm_step_unjittered``): the same numbers as the backward step over all
+N^2 pairs (``_ffbsm_step``) up to round-off.
 
 Without jitter the transition density ``K(l, j)`` is zero unless particle ``l``'s state at
 ``t`` equals the state particle ``j`` was moved from, so the sums need only the particles
@@ -23,7 +24,7 @@ import pytest
 from numba import njit
 
 from capf_oracles import PROBLEM, TRIM, make_controller, observe, start_state
-from carrier_landing.control.capf_kernel import (
+from carrier_landing.control.capf_ffbsm import (
     _ffbsm_step,
     _ffbsm_step_unjittered,
     _state_classes,
