@@ -264,3 +264,20 @@ def test_wide_vectors_marks_its_function_only_and_changes_no_number(rng):
         assert zmm[_wide_loop] > 20, zmm
         if ll.get_host_cpu_name() in PREFER_256_BIT:
             assert zmm[_narrow_loop] == 0, zmm
+
+
+@njit
+def _bits_round_trip(x, out):
+    for i in range(x.shape[0]):
+        out[0, i] = vm.float_bits(x[i])
+        out[1, i] = vm.float_bits(vm._float_from_bits(vm.float_bits(x[i])))
+
+
+def test_float_bits_are_the_ieee_bits():
+    """``float_bits`` reads a float64's bits as NumPy's view does (signed zeros, inf, NaN,
+    subnormal included) and ``_float_from_bits`` turns them back."""
+    x = np.array([0.0, -0.0, 1.0, -2.5, np.inf, -np.inf, np.nan, 5e-324, 1.7e308, -1e-300])
+    out = np.empty((2, x.size), dtype=np.int64)
+    _bits_round_trip(x, out)
+    np.testing.assert_array_equal(out[0], x.view(np.int64))
+    np.testing.assert_array_equal(out[1], x.view(np.int64))

@@ -65,6 +65,18 @@ def _float_from_bits(typingctx, bits):
 
 
 @intrinsic
+def float_bits(typingctx, value):
+    """The bits of a float64 as an int64 (no conversion; the inverse of
+    :func:`_float_from_bits`)."""
+    sig = types.int64(types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return sig, codegen
+
+
+@intrinsic
 def wide_vectors(typingctx):
     """Let LLVM use the widest vectors of the CPU (512-bit on AVX-512) in the function that
     calls this (its LLVM attribute ``"prefer-vector-width"="512"``; generates no code).

@@ -14,12 +14,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic, register_jitable
+from numba import njit
+from numba.extending import register_jitable
 
 from carrier_landing.control.capf_stage import FASTMATH
 from carrier_landing.control.capf_types import PRIOR_INCREMENTAL
+from carrier_landing.vecmath import float_bits
 
 
 @register_jitable
@@ -29,16 +29,6 @@ def ffbsm_backward_step(s, problem, t, ws, use_jitter, jitter):
     declines, over all pairs (:func:`_ffbsm_step`)."""
     if use_jitter or not _ffbsm_step_unjittered(s, t, ws):
         _ffbsm_step(s, problem, t, ws, use_jitter, jitter)
-
-
-@intrinsic
-def _float_bits(typingctx, value):
-    """The bits of a float64 as an int64 (no conversion)."""
-
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.IntType(64))
-
-    return types.int64(types.float64), codegen
 
 
 @register_jitable
@@ -70,7 +60,7 @@ def _state_classes(states, n, classes, buckets):
         x = states[l, 0]
         # Equal x, equal key: +0 and -0 too (their bits differ in the sign only, which
         # the multiply-shift below drops for tables under 2^23 slots; this holds beyond).
-        key = _float_bits(x) if x != 0.0 else np.int64(0)
+        key = float_bits(x) if x != 0.0 else np.int64(0)
         slot = np.int64((np.uint64(key) * np.uint64(0x9E3779B97F4A7C15)) >> np.uint64(40)) & mask
         while buckets[slot] != -1:
             head = buckets[slot]
@@ -128,9 +118,9 @@ def _ffbsm_step_unjittered(s, t, ws):
     copies fill a class (Algorithm 1's threshold 1 with held moves). The terms left out
     are exact zeros of the full sums, so the result is the same up to round-off (fast-math
     may round the two compiled loops differently: ``tests/test_ffbsm_classes.py``).
-    Returns False, with
-    ``ws.smoothed_next`` unfinished, where a ``sw_j / D_j`` is not finite, whose zero terms
-    the full sums would turn into NaN: the caller then runs :func:`_ffbsm_step`."""
+    Returns False, with ``ws.smoothed_next`` unfinished, where a ``sw_j / D_j`` is not
+    finite, whose zero terms the full sums would turn into NaN: the caller then runs
+    :func:`_ffbsm_step`."""
     n = s.num_particles
     UC, UR, LW, resampled = ws.controls, ws.raw_controls, ws.weights, ws.resampled
     sw, sw_next, log_k, classes = ws.smoothed, ws.smoothed_next, ws.scratch, ws.classes
