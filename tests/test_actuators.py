@@ -13,12 +13,13 @@ import math
 import numpy as np
 import pytest
 
-from carrier_landing.config import with_overrides
+from carrier_landing.config import ScenarioConfig, with_overrides
 from carrier_landing.simulation.actuators import (
     IDEAL,
     ActuatorDynamics,
     actuator_substeps,
     advance_lag,
+    limit_command,
 )
 from carrier_landing.simulation.loop import Flight, fly
 from carrier_landing.simulation.setup import build_run
@@ -160,3 +161,39 @@ def test_the_setup_hands_the_actuator_dynamics_to_the_controller(still_air_scena
     )  # fmt: skip
     build_run(scenario, 1, factory)
     assert seen["actuators"] == ActuatorDynamics(0.028, 3.4907, 0.15)
+
+
+@pytest.mark.parametrize(
+    "command",
+    [(0.05, 0.55), (0.5, 0.5), (-0.9, 0.95), (1.7, -0.4), (math.nan, 0.6), (0.1, math.inf),
+     (-math.inf, math.nan)],
+)  # fmt: skip
+def test_the_loop_limits_the_command_to_the_box_and_the_increment(command):
+    """``limit_command`` (one compiled call per period) against the box-and-increment
+    interval written out: each channel clipped to ``[max(u_min, a - tau), min(u_max, a +
+    tau)]`` around the applied ``a``, a non-finite channel held at ``a`` (invalid, not
+    saturated), and the command's own violation the largest excess over the box or the
+    increment (a NaN channel adds none, an infinite one an infinite excess)."""
+    run = build_run(ScenarioConfig(), 1)
+    lim = run.limits
+    assert all(getattr(run.problem, name) == value for name, value in lim._asdict().items())
+    applied = (0.1, 0.5)
+    bounds = ((lim.delta_e_min, lim.delta_e_max, lim.delta_e_step_max),
+              (lim.delta_t_min, lim.delta_t_max, lim.delta_t_step_max))  # fmt: skip
+    expected, invalid, saturated, violation = [], False, False, 0.0
+    for c, a, (lo, hi, tau) in zip(command, applied, bounds, strict=True):
+        if not math.isnan(c):  # an infinite command exceeds the box infinitely
+            violation = max(violation, c - hi, lo - c, abs(c - a) - tau)
+        if not math.isfinite(c):
+            expected.append(a)
+            invalid = True
+            continue
+        limited = min(max(c, max(lo, a - tau)), min(hi, a + tau))
+        expected.append(limited)
+        saturated = saturated or limited != c
+    de, dt, got_invalid, got_saturated, got_violation = limit_command(
+        *command, *applied, lim, run.problem
+    )
+    assert (de, dt) == pytest.approx(expected, abs=1e-15)
+    assert (got_invalid, got_saturated) == (invalid, saturated)
+    assert got_violation == pytest.approx(violation, abs=1e-12)

@@ -24,6 +24,7 @@ from carrier_landing.control.problem import (
     INPUT_MARGIN_NAMES,
     STATE_MARGIN_NAMES,
     build_problem,
+    control_violation_compiled,
     input_margins,
     input_violation,
     project_control,
@@ -210,6 +211,26 @@ def test_input_margins_values():
     assert input_violation(edge, np.array(inside), p) == 0.0
     over = np.array([inside[0] + p.delta_e_step_max + 1e-9, inside[1]])
     assert input_violation(over, np.array(inside), p) == pytest.approx(1e-9, rel=1e-3)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.one_of(st.floats(-2.0, 2.0), st.sampled_from([math.nan, math.inf, -math.inf])),
+        min_size=4,
+        max_size=4,
+    )
+)
+def test_the_compiled_violation_is_the_largest_margin_above_round_off(values):
+    """``control_violation_compiled`` (what the loop and the CAPF call every step) against
+    the margins' own maximum: the largest positive margin, 0 below round-off, NaN margins
+    (a non-finite command) left out."""
+    de, dt, pe, pt = values
+    margins = [g for g in input_margins((de, dt), (pe, pt), P) if not math.isnan(g)]
+    worst = max([0.0, *margins])
+    expected = worst if worst > 1e-12 else 0.0
+    assert control_violation_compiled(de, dt, pe, pt, P) == expected
+    assert input_violation(np.array([de, dt]), np.array([pe, pt]), P) == expected
 
 
 def _projection_by_optimisation(v, prev):

@@ -18,6 +18,7 @@ import llvmlite.binding as ll
 import numpy as np
 import pytest
 from numba import njit
+from numba.extending import register_jitable
 
 from carrier_landing import vecmath as vm
 from carrier_landing.control.capf_stage import FASTMATH
@@ -281,3 +282,51 @@ def test_float_bits_are_the_ieee_bits():
     _bits_round_trip(x, out)
     np.testing.assert_array_equal(out[0], x.view(np.int64))
     np.testing.assert_array_equal(out[1], x.view(np.int64))
+
+
+def _apart_body(x):
+    vm.compiled_apart()
+    return 2.0 * x + 1.0
+
+
+def _plain_body(x):
+    return 2.0 * x + 1.0
+
+
+_apart = njit(error_model="numpy")(_apart_body)
+_plain = njit(error_model="numpy")(_plain_body)
+
+
+@register_jitable(forceinline=True)
+def _force_inlined(x):
+    return _apart(x) + _plain(x)
+
+
+@njit(error_model="numpy")
+def _caller(x):
+    return _force_inlined(x)
+
+
+def test_compiled_apart_keeps_its_function_out_of_its_callers():
+    """A function compiled for a call from a force-inlined one is force-inlined too (Numba
+    passes the option on: ``_plain``); ``compiled_apart()`` makes its function
+    ``noinline`` instead, so that every caller calls the same compiled code (the CAPF's
+    particle-by-particle stage: the same bits on one core and on all)."""
+    assert _caller(1.0) == 6.0
+    apart, plain = _attributes(_caller, "_apart_body"), _attributes(_caller, "_plain_body")
+    assert len(apart) == 1
+    assert "noinline" in apart[0] and "alwaysinline" not in apart[0]
+    # The plain one was inlined and its definition dropped, or it is still marked so.
+    assert not plain or "alwaysinline" in plain[0]
+    llvm_ir = _caller.inspect_llvm(_caller.signatures[0])
+    caller = [
+        d
+        for d in llvm_ir.split("\ndefine ")[1:]
+        if "_caller" in d.split("\n", 1)[0]
+        and "cpython" not in d.split("\n", 1)[0]
+        and "cfunc" not in d.split("\n", 1)[0]
+    ]
+    assert len(caller) == 1
+    calls = re.findall(r"call [^\n]*@(\S+?)\(", caller[0])
+    assert any("_apart_body" in c for c in calls), calls
+    assert not any("_plain_body" in c for c in calls), calls

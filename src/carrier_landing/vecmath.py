@@ -99,6 +99,24 @@ def wide_vectors(typingctx):
     return types.none(), codegen
 
 
+@intrinsic
+def compiled_apart(typingctx):
+    """Keep the compiled function that calls this out of its callers: LLVM's ``noinline``
+    attribute (generates no code). Each caller then runs the same machine code of it,
+    where an inlined copy could be optimised differently in each caller under fast-math
+    (the CAPF's particle-by-particle stage on one core and on all: the same bits,
+    ``tests/test_capf_controller.py``)."""
+
+    def codegen(context, builder, signature, args):
+        # Numba compiles a function called from a force-inlined one force-inlined as well
+        # (the option is inherited), which this overrides.
+        builder.function.attributes.discard("alwaysinline")
+        builder.function.attributes.add("noinline")
+        return context.get_dummy_value()
+
+    return types.none(), codegen
+
+
 @_kernel
 def _pow2(k):
     """``2.0 ** k`` for an integral float ``-1022 <= k <= 1023`` built from its bits."""

@@ -57,7 +57,7 @@ from carrier_landing.control.capf_types import (
     allocate_workspace,
 )
 from carrier_landing.control.interface import Observation, copy_observation
-from carrier_landing.control.problem import input_violation, project_control
+from carrier_landing.control.problem import control_violation_compiled, project_control
 from carrier_landing.control.rollout import check_paired_state_barrier, paired_state_barrier_exact
 
 __all__ = [
@@ -149,7 +149,7 @@ class CapfController(CompiledCalls):
 
     name = "capf"
     info_names = CONTROLLER_INFO_NAMES
-    _compiled_calls = ("_kernel",)  # pickles without it (compiled.CompiledCalls)
+    _compiled_calls = ("_kernel", "_violation")  # pickles without them (compiled.CompiledCalls)
 
     def __init__(
         self,
@@ -213,6 +213,7 @@ class CapfController(CompiledCalls):
         capf_kernel(scratch, p, self.aircraft, inputs, allocate_workspace(2, 1))
         # Called without the dispatcher's type resolution of the NamedTuples (~10 us).
         self._kernel = entry_point(capf_kernel, scratch, p, self.aircraft, inputs, self.workspace)
+        self._violation = entry_point(control_violation_compiled, 0.0, 0.0, 0.0, 0.0, p)
 
     def reset(self, initial_control: np.ndarray) -> None:
         """Start a run: the temperature goes back to its initial value (the previous
@@ -254,7 +255,7 @@ class CapfController(CompiledCalls):
         # The traditional method handles the input limits softly, so its estimate may leave
         # them; what it returns is saturated to the hard limits (the amount it exceeded them
         # by is kept in ``info`` and reported as the method's hard-constraint violation).
-        info["hard_violation"] = input_violation((ue, ut), (pe, pt), self.problem)
+        info["hard_violation"] = self._violation(ue, ut, pe, pt, self.problem)
         if self._soft_inputs:
             ue, ut = project_control(ue, ut, pe, pt, self.problem)
         if self.target_ess_fraction is not None and info["fallback"] == 0.0:

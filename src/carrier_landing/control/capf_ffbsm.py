@@ -19,10 +19,10 @@ from numba.extending import register_jitable
 
 from carrier_landing.control.capf_stage import FASTMATH
 from carrier_landing.control.capf_types import PRIOR_INCREMENTAL
-from carrier_landing.vecmath import float_bits
+from carrier_landing.vecmath import INLINE_OPTIONS, float_bits
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def ffbsm_backward_step(s, problem, t, ws, use_jitter, jitter):
     """One backward step of FFBSm into ``ws.smoothed_next``: without state jitter by the
     classes of identical states (:func:`_ffbsm_step_unjittered`), otherwise, or where that
@@ -31,7 +31,7 @@ def ffbsm_backward_step(s, problem, t, ws, use_jitter, jitter):
         _ffbsm_step(s, problem, t, ws, use_jitter, jitter)
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def _same_state(states, a, b):
     for d in range(6):
         if states[a, d] != states[b, d]:
@@ -75,7 +75,7 @@ def _state_classes(states, n, classes, buckets):
             last[l] = l
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def _move_log_density(s, UC, UR, t, j, l, move):
     """The move factor of ``log K(l, j)``, up to a constant in ``l``: at a move step, the
     incremental prior's Gaussian of ``j``'s raw draw around ``l``'s move (0 for the i.i.d.
@@ -92,7 +92,7 @@ def _move_log_density(s, UC, UR, t, j, l, move):
     return 0.0
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def _normalise_smoothed(smoothed, filtered, n):
     """The backward step's weights normalised, or the filtering weights where they sum to
     zero (no particle at ``t`` could have led to a weighted one at ``t + 1``)."""
@@ -107,7 +107,7 @@ def _normalise_smoothed(smoothed, filtered, n):
             smoothed[i] = filtered[i]
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def _ffbsm_step_unjittered(s, t, ws):
     """:func:`_ffbsm_step` without state jitter: ``K(l, j)`` is zero unless
     ``x_t^l`` equals ``x~_t^j``, which is the parent's state ``x_t^{p_j}`` copied, so the

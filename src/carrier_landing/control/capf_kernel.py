@@ -60,6 +60,7 @@ from carrier_landing.smc import (
     normalize_log_weights,
     systematic_resample,
 )
+from carrier_landing.vecmath import INLINE_OPTIONS
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -108,7 +109,7 @@ def capf_kernel(settings, problem, aircraft, inputs, workspace):
     _write_diagnostics(s, problem, inputs, ws, ess_min, num_resamples)
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def _start_particles(s, inputs, ws):
     """Every particle at the measured state with the last control (horizon step 0)."""
     x0, u_prev = inputs.state, inputs.last_control
@@ -151,7 +152,7 @@ def resampling_stages(settings, use_jitter: bool) -> int:
     return sum(1 for t in range(settings.horizon) if resampling_can_help(settings, t, use_jitter))
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def _resample_stage(s, inputs, ws, t, log_norm, ess, use_jitter):
     """Store the normalised weights of stage ``t + 1`` and resample if the ESS is low and
     resampling can help (:func:`resampling_can_help`). Returns whether it resampled."""
@@ -175,7 +176,7 @@ def _resample_stage(s, inputs, ws, t, log_norm, ess, use_jitter):
     return False
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def _smooth_first_moves(s, problem, ws, use_jitter, jitter):
     """Smoothed weights of the first moves (the particle set at ``t = 1``) into
     ``ws.smoothed``: by genealogy, or by the FFBSm backward pass."""
@@ -195,7 +196,7 @@ def _smooth_first_moves(s, problem, ws, use_jitter, jitter):
                 sw[j] = sw_next[j]
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def _write_control(s, problem, inputs, ws):
     """The smoothed mean of the first moves (Eq. 29) or the best one."""
     n, sw, first = s.num_particles, ws.smoothed, ws.controls[1]
@@ -221,7 +222,7 @@ def _write_control(s, problem, inputs, ws):
         ws.control[1] = first[best, 1]
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def _write_diagnostics(s, problem, inputs, ws, ess_min, num_resamples):
     """The diagnostics (``capf_types.InfoIndex``) of a solve that did not fall back."""
     n, horizon = s.num_particles, s.horizon

@@ -42,7 +42,7 @@ from carrier_landing.control.capf_types import (
 )
 from carrier_landing.control.problem import project_control
 from carrier_landing.control.rollout import stage_cost_penalty, stage_transition
-from carrier_landing.vecmath import INLINE_OPTIONS, wide_vectors
+from carrier_landing.vecmath import INLINE_OPTIONS, compiled_apart, wide_vectors
 
 # The kernels' fast-math flags: LLVM fast-math without ``nnan`` / ``ninf``, so that the
 # ``isfinite`` checks and the fallback still work.
@@ -57,7 +57,7 @@ class StageScales(NamedTuple):
     use_jitter: bool
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def forward_stage(s, problem, aircraft, inputs, ws, t, scales):
     """Move and weight every particle from horizon step ``t`` to ``t + 1`` (module
     docstring: vectorised or particle by particle, serial or parallel)."""
@@ -67,10 +67,9 @@ def forward_stage(s, problem, aircraft, inputs, ws, t, scales):
     elif s.parallel:
         _forward_stage_parallel(s, problem, aircraft, inputs, ws, t, scales)
     elif s.vectorised:
-        _forward_stage_vector_call(s, problem, aircraft, inputs, ws, t, scales, 0, n)
+        _forward_stage_vector(s, problem, aircraft, inputs, ws, t, scales, 0, n)
     else:
-        for j in range(n):
-            _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
+        _forward_stage_particles(s, problem, aircraft, inputs, ws, t, scales)
 
 
 # Rows of ``workspace.lanes`` in the vectorised stage: the state (0-5), the move (6-7),
@@ -157,6 +156,7 @@ def _particle_body(s, problem, aircraft, inputs, ws, t, j, scales):
     the scalar serial and the parallel forward stage): :func:`_draw_moves`, the horizon
     step of :func:`~carrier_landing.control.rollout.stage_transition` on that one particle,
     and :func:`_record_steps`, through column ``j`` of ``ws.lanes``."""
+    compiled_apart()
     _draw_moves(s, problem, inputs, ws, t, scales.use_jitter, j, j + 1)
     lanes = ws.lanes
     nxt, cost, penalty = stage_transition(
@@ -177,10 +177,21 @@ def _particle_body(s, problem, aircraft, inputs, ws, t, j, scales):
     _record_steps(ws, t, scales, j, j + 1)
 
 
-# One compiled body for the serial and the parallel loop (same bits). Not inline="always":
+# One compiled body for the serial and the parallel loop (same bits: compiled_apart keeps
+# it a function of its own, which Numba would otherwise force-inline into the kernel along
+# with forward_stage, rounding it differently there under fast-math). Not inline="always":
 # in the prange loop Numba 0.68 then gave wrong answers (tests/test_capf.py posterior mean,
-# N = 20 000, off by 7 se); in the serial loop only, fast-math rounds the two differently.
+# N = 20 000, off by 7 se).
 _propagate_particle_call = njit(error_model="numpy", fastmath=FASTMATH)(_particle_body)
+
+
+@njit(error_model="numpy", fastmath=FASTMATH)
+def _forward_stage_particles(s, problem, aircraft, inputs, ws, t, scales):
+    """The reference path on one core: particle by particle, the compiled body of the
+    parallel loop (a function of its own, so that the kernel it is called from cannot
+    compile the loop differently: the two give the same bits)."""
+    for j in range(s.num_particles):
+        _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)
@@ -189,7 +200,7 @@ def _forward_stage_parallel(s, problem, aircraft, inputs, ws, t, scales):
         _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
 
 
-@register_jitable
+@register_jitable(**INLINE_OPTIONS)
 def _forward_stage_vector(s, problem, aircraft, inputs, ws, t, scales, start, stop):
     """The forward stage of particles ``start .. stop-1`` with the model and the cost
     vectorised across particles: the same arithmetic as :func:`_particle_body` per
@@ -250,8 +261,12 @@ def _cost_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, 
         lanes[_LANE_PENALTY, j] = penalty
 
 
-# One compiled vectorised stage for the serial call and the parallel chunks (still, each
-# cached caller embeds its own copy, so the two agree to round-off, not always bit for bit).
+# The parallel chunks' compiled vectorised stage. The serial stage is compiled into the
+# kernel instead (force-inlined, as are forward_stage and the kernel's other per-stage
+# helpers): a call of a compiled function counts a reference to every array of the
+# NamedTuples it is passed, an atomic increment and decrement each, ~1200 per solve when
+# the stage and the resampling were calls (docs/performance.md). The two agree to
+# round-off, not always bit for bit.
 _forward_stage_vector_call = njit(error_model="numpy", fastmath=FASTMATH)(_forward_stage_vector)
 
 

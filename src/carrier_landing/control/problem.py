@@ -37,6 +37,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 from numba.extending import register_jitable
 
 from carrier_landing import vecmath as vm
@@ -228,10 +229,32 @@ def project_control(delta_e, delta_t, previous_delta_e, previous_delta_t, proble
 ROUND_OFF = 1e-12
 
 
-def input_violation(control: np.ndarray, previous_control: np.ndarray, problem) -> float:
-    """Largest violation of the hard input constraints (0 when all hold, up to round-off)."""
-    worst = max(0.0, *input_margins(control, previous_control, problem))
+@register_jitable(**INLINE_OPTIONS)
+def control_violation(delta_e, delta_t, previous_delta_e, previous_delta_t, problem):
+    """Largest violation of the hard input constraints by ``delta_e, delta_t`` after
+    ``previous_delta_e, previous_delta_t`` (0 when all hold, up to :data:`ROUND_OFF`; a
+    NaN margin counts as holding). :data:`control_violation_compiled` is the compiled
+    form that the loop and the controllers call every step."""
+    worst = 0.0
+    for g in input_margins((delta_e, delta_t), (previous_delta_e, previous_delta_t), problem):
+        if g > worst:
+            worst = g
     return worst if worst > ROUND_OFF else 0.0
+
+
+control_violation_compiled = njit(cache=True, error_model="numpy")(control_violation)
+
+
+def input_violation(control: np.ndarray, previous_control: np.ndarray, problem) -> float:
+    """Largest violation of the hard input constraints (0 when all hold, up to round-off):
+    :func:`control_violation` of two 2-vectors."""
+    return control_violation(
+        float(control[DELTA_E]),
+        float(control[DELTA_T]),
+        float(previous_control[DELTA_E]),
+        float(previous_control[DELTA_T]),
+        problem,
+    )
 
 
 def build_problem(

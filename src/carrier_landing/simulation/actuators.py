@@ -5,7 +5,8 @@ the actuator can make in one period (Eq. 14) and saturated at the travel limits 
 the box-and-increment set of :func:`~carrier_landing.control.problem.project_control`
 (the same projection the improved CAPF applies to its particles, Eq. 36), relative to the
 previous limited command. A non-finite command channel holds its last value
-(:func:`saturate`).
+(:func:`saturate`; the loop calls it compiled, with the hard-violation check, as
+:func:`limit_command`).
 
 Dynamics after the limits (``[actuators] elevator``, ``throttle``; :class:`ActuatorDynamics`):
 
@@ -37,8 +38,10 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
+from numba.extending import register_jitable
 
-from carrier_landing.control.problem import project_control
+from carrier_landing.control.problem import control_violation, project_control
 
 
 class ActuatorDynamics(NamedTuple):
@@ -63,20 +66,31 @@ class ActuatorDynamics(NamedTuple):
 IDEAL = ActuatorDynamics()
 
 
-def saturate(command, applied: np.ndarray, limits) -> tuple[np.ndarray, bool, bool]:
-    """``(new_applied, invalid, saturated)`` for one period.
+@register_jitable
+def saturate(c_e, c_t, a_e, a_t, limits):
+    """``(delta_e, delta_t, invalid, saturated)``: the command ``c_e, c_t`` limited for one
+    period after the applied ``a_e, a_t``.
 
-    ``invalid``: a channel was not a finite number (it holds ``applied``); ``saturated``:
-    the actuator limited a finite command.
+    ``invalid``: a channel was not a finite number (it holds its applied value);
+    ``saturated``: the actuator limited a finite command.
     """
-    c_e, c_t = float(command[0]), float(command[1])
-    a_e, a_t = float(applied[0]), float(applied[1])
     cmd_e = c_e if math.isfinite(c_e) else a_e
     cmd_t = c_t if math.isfinite(c_t) else a_t
     invalid = cmd_e != c_e or cmd_t != c_t
     de, dt = project_control(cmd_e, cmd_t, a_e, a_t, limits)
     saturated = de != cmd_e or dt != cmd_t
-    return np.array([de, dt]), invalid, saturated
+    return de, dt, invalid, saturated
+
+
+@njit(cache=True, error_model="numpy")
+def limit_command(c_e, c_t, a_e, a_t, limits, problem):
+    """The loop's limits of one period in one compiled call: :func:`saturate`'s four
+    values, then how far the command itself left the problem's hard input constraints
+    (:func:`~carrier_landing.control.problem.control_violation`: a NaN channel adds
+    nothing to it, an infinite one makes it infinite; :func:`saturate` counts both as
+    invalid)."""
+    de, dt, invalid, saturated = saturate(c_e, c_t, a_e, a_t, limits)
+    return de, dt, invalid, saturated, control_violation(c_e, c_t, a_e, a_t, problem)
 
 
 def advance_lag(position: float, command: float, time_constant_s: float, rate_limit: float,

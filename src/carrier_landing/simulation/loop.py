@@ -26,9 +26,8 @@ from carrier_landing.aircraft.model import air_data, inertial_velocity
 from carrier_landing.aircraft.state import H, U, X
 from carrier_landing.compiled import CompiledCalls, entry_point
 from carrier_landing.control.interface import Observation, frozen
-from carrier_landing.control.problem import input_violation
 from carrier_landing.guidance.deck_compensation import compensation_weights
-from carrier_landing.simulation.actuators import actuator_substeps, saturate
+from carrier_landing.simulation.actuators import actuator_substeps, limit_command
 from carrier_landing.simulation.log import StepLog, Truth, observe_truth, true_air_data
 from carrier_landing.simulation.metrics import landing_metrics, load_metrics
 from carrier_landing.simulation.schema import SUMMARY_KEYS, Status
@@ -108,7 +107,7 @@ class Flight(CompiledCalls):
     A flight pickles (with its run), so that a landing can be saved part-way and resumed.
     """
 
-    _compiled_calls = ("_air_data", "_rk4")  # resolved again on unpickling
+    _compiled_calls = ("_air_data", "_rk4", "_limit")  # resolved again on unpickling
 
     def __init__(self, run: Run):
         self.run = run
@@ -140,6 +139,7 @@ class Flight(CompiledCalls):
         self._air_data = entry_point(true_air_data, self.state, 0.0, 0.0, run.problem)
         self._rk4 = entry_point(rk4_step, self.state, self.applied, 0.0, 0.0, run.plant,
                                 run.dt_s, run.substeps, self.state)  # fmt: skip
+        self._limit = entry_point(limit_command, 0.0, 0.0, 0.0, 0.0, run.limits, run.problem)
 
     def observe(self) -> Observation | None:
         """Environment, touchdown, sensors, predictor and wave-off monitor at step ``k``."""
@@ -178,14 +178,15 @@ class Flight(CompiledCalls):
         if count.waveoff_step is not None:
             command = climb_out_command(obs.state, run.problem, run.waveoff.climb_pitch_rad)
         info = {**info, "measured_h_m": float(obs.state[H]), "measured_u_mps": float(obs.state[U])}
-        new_applied, invalid, saturated = saturate(command, self.applied, run.limits)
+        a_e, a_t = self.applied.tolist()
+        de, dt, invalid, saturated, violation = self._limit(
+            float(command[0]), float(command[1]), a_e, a_t, run.limits, run.problem
+        )
+        new_applied = np.array((de, dt))
         count.invalid += invalid
         count.saturated += saturated
         own = info.get("hard_violation", 0.0)  # the controller's estimate before it saturated
-        info["hard_violation"] = max(
-            own if math.isfinite(own) else 0.0,
-            input_violation(command, self.applied, run.problem),
-        )
+        info["hard_violation"] = max(own if math.isfinite(own) else 0.0, violation)
         ideal = run.actuators.ideal
         self.log.record(self.k, self.state, truth, command, new_applied if ideal else self.actual,
                         self._preview, info, solve_time_s)  # fmt: skip
