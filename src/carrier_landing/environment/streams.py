@@ -56,3 +56,40 @@ def spawn_streams(seed: int | np.random.SeedSequence) -> RunStreams:
         sequence = np.random.SeedSequence(int(seed))
     children = sequence.spawn(len(STREAM_NAMES))
     return RunStreams(*(np.random.Generator(np.random.PCG64(c)) for c in children))
+
+
+class BufferedNormals:
+    """The standard normals of one generator drawn in blocks of ``block``: :meth:`take`
+    gives the next ``n`` in the order in which calls of ``rng.standard_normal`` one by one
+    would have drawn them (NumPy's Generator fills an array one normal at a time and
+    carries nothing from one call to the next), for a fraction of a call's cost.
+
+    The generator itself runs up to a block ahead, so nothing else may draw from it.
+    """
+
+    def __init__(self, rng: np.random.Generator, block: int = 4096):
+        if block < 1:
+            raise ValueError(f"block must be a positive number of normals; got {block!r}")
+        self.rng = rng
+        self.block = int(block)
+        self._buffer = np.empty(0)
+        self._pos = 0
+
+    def take(self, n: int) -> np.ndarray:
+        """The next ``n`` normals: a read-only view, valid until the next call."""
+        pos = self._pos
+        if pos + n > self._buffer.size:
+            fresh = self.rng.standard_normal(max(self.block, n))
+            self._buffer = np.concatenate([self._buffer[pos:], fresh])
+            self._buffer.flags.writeable = False
+            pos = 0
+        self._pos = pos + n
+        return self._buffer[pos : pos + n]
+
+    def take_one(self) -> float:
+        """The next normal."""
+        if self._pos >= self._buffer.size:
+            return float(self.take(1)[0])
+        value = self._buffer[self._pos]
+        self._pos += 1
+        return float(value)

@@ -138,7 +138,7 @@ class StepLog:
                 truth.wind_x_mps,
                 truth.wind_h_mps,
                 truth.state_margin_max,
-                *(float(info.get(key, np.nan)) for key in self.info_columns),
+                *[info.get(key, math.nan) for key in self.info_columns],
             )
         )
         self._times.append(solve_time_s)

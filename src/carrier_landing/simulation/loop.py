@@ -239,6 +239,8 @@ def _info_value(key, value) -> float:
 def _info_floats(info) -> dict[str, float]:
     """A controller's ``info`` as a dict of floats (a clear error naming a value that is
     not a number)."""
+    if type(info) is dict and all(type(value) is float for value in info.values()):
+        return info  # already so (the built-in controllers); the loop never writes into it
     info = dict(info)  # once: ``info`` may be a one-shot iterable of pairs
     try:
         return {key: float(value) for key, value in info.items()}

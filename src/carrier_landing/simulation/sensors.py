@@ -36,6 +36,7 @@ import numpy as np
 
 from carrier_landing.aircraft.model import air_data, body_to_inertial, inertial_velocity
 from carrier_landing.aircraft.state import THETA
+from carrier_landing.environment.streams import BufferedNormals
 
 WIND_CHOICES = ("true", "air-data", "steady", "none")
 
@@ -145,7 +146,9 @@ class AirDataWind:
 
 
 class Sensors:
-    """Noisy measurements drawn from one generator.
+    """Noisy measurements drawn from one generator (through
+    :class:`~carrier_landing.environment.streams.BufferedNormals`: in blocks, the same
+    numbers as one draw per measurement).
 
     Args:
         rng: the run's ``sensors`` stream.
@@ -176,6 +179,7 @@ class Sensors:
         if wind_mode == "air-data" and air_data_wind is None:
             raise ValueError("sensors.wind = 'air-data' needs an AirDataWind estimator")
         self.rng = rng
+        self._normals = BufferedNormals(rng)  # every draw of the sensors, in order
         self.state_noise_std = np.asarray(state_noise_std, dtype=float)
         self.deck_noise_std_m = float(deck_noise_std_m)
         self.wind_noise_std_mps = float(wind_noise_std_mps)
@@ -187,25 +191,25 @@ class Sensors:
 
     def deck_series(self, heave: np.ndarray) -> np.ndarray:
         """Measurements of a series of heave values (the ship watched before the approach)."""
-        return heave + self.rng.standard_normal(heave.size) * self.deck_noise_std_m
+        return heave + self._normals.take(heave.size) * self.deck_noise_std_m
 
     def deck(self, heave_m: float) -> float:
-        return heave_m + self.deck_noise_std_m * self.rng.standard_normal()
+        return heave_m + self.deck_noise_std_m * self._normals.take_one()
 
     def state(self, state: np.ndarray) -> np.ndarray:
-        noise = self.rng.standard_normal(6)
+        noise = self._normals.take(6)
         return state + self.state_bias + self.noise_scale * self.state_noise_std * noise
 
     def wind(self, wind_x_mps: float, wind_h_mps: float) -> tuple[float, float]:
         """The ``true`` choice: the true wind plus noise (draws the wind slot)."""
-        noise = self.wind_noise_std_mps * self.rng.standard_normal(2)
+        noise = self.wind_noise_std_mps * self._normals.take(2)
         return wind_x_mps + noise[0], wind_h_mps + noise[1]
 
     def sensed_wind(self, state, measured, wind_x_mps, wind_h_mps) -> tuple[float, float]:
         """The wind the controller is told of, by ``wind_mode``; draws the wind slot."""
         if self.wind_mode == "true":
             return self.wind(wind_x_mps, wind_h_mps)
-        noise = self.rng.standard_normal(2)
+        noise = self._normals.take(2)
         if self.wind_mode == "air-data":
             return self.air_data_wind.estimate(state, measured, wind_x_mps, wind_h_mps, noise)
         if self.wind_mode == "steady":
