@@ -84,11 +84,16 @@ def parts(scenario, controller: str, landings: int) -> None:
         (loop, "_observe", "  sensors, deck filter, observation"),
         (loop, "_command", "controller step and checks"),
         (loop.Flight, "apply", "apply"),
-        (loop, "saturate", "  saturation"),
-        (loop, "input_violation", "  hard-violation check"),
         (loop.StepLog, "record", "  log of the step"),
     ):
         _timed(owner, name, label, totals)
+    resolve = loop.Flight._resolve_calls
+
+    def resolve_timed(flight):  # the limits are an entry point of each flight
+        resolve(flight)
+        _timed(flight, "_limit", "  limits and hard-violation check", totals)
+
+    loop.Flight._resolve_calls = resolve_timed
     steps = 0
     for seed in range(2, 2 + landings):
         run = build_run(scenario, seed, controller)
