@@ -101,3 +101,24 @@ def test_a_deck_prediction_of_the_wrong_length_is_refused():
         c.step(observe(start_state(), np.zeros(8)))
     with pytest.raises(ValueError, match="horizon \\+ 1 = 9"):
         c.step(observe(start_state(), np.zeros(1)))  # would broadcast silently
+
+
+def test_the_traditional_method_reports_how_far_its_estimate_left_the_hard_limits():
+    """The traditional CAPF treats the input limits softly, so its estimate (the kernel's
+    control) may leave them: ``hard_violation`` is that estimate's largest excess over the
+    box and the increment after the last control, worked out here by hand; what it returns
+    is the estimate projected onto the box-and-increment set. A box whose top lies below
+    trim (the prior's mean) makes the estimate leave it."""
+    p = PROBLEM._replace(delta_e_max=PROBLEM.delta_e_trim - 0.05)
+    c = make_controller(200, 0.02, 1.0, improved=False, seed=4, problem=p)
+    last = np.array([p.delta_e_max - 0.01, PROBLEM.delta_t_trim])
+    control, info = c.step(observe(start_state(), np.zeros(9), last))
+    ue, ut = c.workspace.control
+    excess = max(
+        ue - p.delta_e_max, p.delta_e_min - ue, ut - p.delta_t_max, p.delta_t_min - ut,
+        abs(ue - last[0]) - p.delta_e_step_max, abs(ut - last[1]) - p.delta_t_step_max,
+    )  # fmt: skip
+    assert excess > 0.01
+    assert info["hard_violation"] == pytest.approx(excess, rel=1e-12)
+    lo_e, hi_e = max(p.delta_e_min, last[0] - p.delta_e_step_max), p.delta_e_max
+    assert control[0] == min(max(ue, lo_e), hi_e) == hi_e

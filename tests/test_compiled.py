@@ -106,8 +106,8 @@ class _Spy:
 
 def test_the_loop_steps_through_the_compiled_entries():
     """Over 5 steps, each per-step entry is called (the loop does not go back to the
-    dispatchers): the environment, the deck filter, the true air data, the plant and the
-    CAPF or MPPI kernel."""
+    dispatchers): the environment, the deck filter, the true air data, the plant, the
+    limits, the CAPF or MPPI kernel and the CAPF's violation check."""
     for name in ("capf-improved", "mppi"):
         run = build_run(cl.ScenarioConfig(), 3, name)
         flight = Flight(run)
@@ -117,8 +117,11 @@ def test_the_loop_steps_through_the_compiled_entries():
             "deck filter prediction": (run.predictor, "_predict"),
             "true air data": (flight, "_air_data"),
             "plant step": (flight, "_rk4"),
+            "limits and violation": (flight, "_limit"),
             "kernel": (run.controller, "_kernel"),
         }
+        if name == "capf-improved":
+            spies["controller's violation"] = (run.controller, "_violation")
         for owner, attribute in spies.values():
             setattr(owner, attribute, _Spy(getattr(owner, attribute)))
         run.controller.reset(flight.applied.copy())

@@ -520,3 +520,44 @@ def test_info_given_as_pairs_with_a_word_is_refused_by_name():
     }
     with pytest.raises(TypeError, match=r"info\['calls'\] must be a number; got 'many'"):
         _info_floats(iter([("ess", 1.0), ("calls", "many")]))
+
+
+def test_info_of_floats_is_taken_as_it_is_and_other_numbers_become_floats():
+    """The loop's fast path: a dict of floats (what the built-in controllers return) is
+    taken as it is; ints, NumPy scalars and booleans become floats in a new dict."""
+    from carrier_landing.simulation.loop import _info_floats
+
+    floats = {"a": 1.5, "b": -0.0}
+    assert _info_floats(floats) is floats
+    mixed = {"a": 1, "b": np.float64(2.5), "c": True, "d": np.float32(0.25)}
+    out = _info_floats(mixed)
+    assert out == {"a": 1.0, "b": 2.5, "c": 1.0, "d": 0.25} and out is not mixed
+    assert all(type(value) is float for value in out.values())
+
+
+class _SometimesSilent:
+    """Holds trim; leaves its one info key out at step 3."""
+
+    horizon = 2
+    info_names = ("calls",)
+
+    def __init__(self, setup):
+        self.trim = np.array([setup.trim.delta_e, setup.trim.delta_t])
+        self.calls = 0
+
+    def reset(self, initial_control):
+        self.calls = 0
+
+    def step(self, observation):
+        self.calls += 1
+        return self.trim.copy(), ({} if self.calls == 3 else {"calls": float(self.calls)})
+
+
+def test_an_info_key_left_out_is_logged_as_nan(short):
+    """A key the controller leaves out at a step, and every info column of the last row
+    (the step the run ended at, where no controller was asked), are NaN in the log."""
+    data = cl.simulate(short, seed=2, controller=_SometimesSilent).data
+    calls = data["calls"].to_numpy()
+    np.testing.assert_array_equal(calls[:5], [1.0, 2.0, np.nan, 4.0, 5.0])
+    last = data[["calls", "measured_h_m", "measured_u_mps"]].iloc[-1]
+    assert last.isna().all() and len(data) > 10

@@ -233,6 +233,15 @@ def test_the_compiled_violation_is_the_largest_margin_above_round_off(values):
     assert input_violation(np.array([de, dt]), np.array([pe, pt]), P) == expected
 
 
+def test_a_violation_of_exactly_the_round_off_is_none():
+    """At exactly ``ROUND_OFF`` (1e-12, a box top of 0 and a command of 1e-12) the
+    violation is 0; one binary step above it, it is the margin."""
+    p = P._replace(delta_e_max=0.0)
+    assert control_violation_compiled(1e-12, p.delta_t_trim, 0.0, p.delta_t_trim, p) == 0.0
+    above = np.nextafter(1e-12, 1.0)
+    assert control_violation_compiled(above, p.delta_t_trim, 0.0, p.delta_t_trim, p) == above
+
+
 def _projection_by_optimisation(v, prev):
     """Euclidean projection onto the box-and-increment set by a bounded minimiser."""
     p = P

@@ -58,3 +58,19 @@ def test_the_sensors_draw_what_one_call_per_measurement_drew():
         )
         noise = s.wind_noise_std_mps * rng.standard_normal(2)
         assert fresh.sensed_wind(state, state, -10.0, 0.5) == (-10.0 + noise[0], 0.5 + noise[1])
+
+
+def test_a_deck_series_after_other_measurements_continues_the_stream():
+    """``deck_series`` takes the next normals after a deck and a state measurement (the
+    setup calls it first, so only this order shows that it draws from the same blocks)."""
+    s = build_run(ScenarioConfig(), 4).sensors
+    fresh = Sensors(np.random.default_rng(9), s.state_noise_std, s.deck_noise_std_m,
+                    s.wind_noise_std_mps)  # fmt: skip
+    rng = np.random.default_rng(9)
+    assert fresh.deck(0.5) == 0.5 + s.deck_noise_std_m * rng.standard_normal()
+    state = np.zeros(6)
+    np.testing.assert_array_equal(fresh.state(state), s.state_noise_std * rng.standard_normal(6))
+    heave = np.linspace(0.0, 1.0, 20)
+    np.testing.assert_array_equal(
+        fresh.deck_series(heave), heave + rng.standard_normal(20) * s.deck_noise_std_m
+    )

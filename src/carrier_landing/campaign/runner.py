@@ -157,7 +157,7 @@ def plan_chunks(tasks: list, n_workers: int, chunk_size: int | None = None) -> l
     runs one per task."""
     if chunk_size is not None and chunk_size > 0:
         return list(chunks(tasks, chunk_size))
-    size = max(1, min(8, len(tasks) // (4 * n_workers) or 1))
+    size = min(8, max(1, len(tasks) // (4 * n_workers)))
     return list(chunks(tasks, size, tail=2 * n_workers))
 
 
