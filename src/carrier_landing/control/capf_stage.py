@@ -69,7 +69,8 @@ def forward_stage(s, problem, aircraft, inputs, ws, t, scales):
     elif s.vectorised:
         _forward_stage_vector(s, problem, aircraft, inputs, ws, t, scales, 0, n)
     else:
-        _forward_stage_particles(s, problem, aircraft, inputs, ws, t, scales)
+        for j in range(n):
+            _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
 
 
 # Rows of ``workspace.lanes`` in the vectorised stage: the state (0-5), the move (6-7),
@@ -183,15 +184,6 @@ def _particle_body(s, problem, aircraft, inputs, ws, t, j, scales):
 # in the prange loop Numba 0.68 then gave wrong answers (tests/test_capf.py posterior mean,
 # N = 20 000, off by 7 se).
 _propagate_particle_call = njit(error_model="numpy", fastmath=FASTMATH)(_particle_body)
-
-
-@njit(error_model="numpy", fastmath=FASTMATH)
-def _forward_stage_particles(s, problem, aircraft, inputs, ws, t, scales):
-    """The reference path on one core: particle by particle, the compiled body of the
-    parallel loop (a function of its own, so that the kernel it is called from cannot
-    compile the loop differently: the two give the same bits)."""
-    for j in range(s.num_particles):
-        _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)
