@@ -230,16 +230,27 @@ PREFER_256_BIT = {
 }  # fmt: skip
 
 
+def _definitions(compiled, name):
+    """The definitions of ``name`` in ``compiled``'s IR (each from its header line on),
+    leaving out its Python and C wrappers."""
+    llvm_ir = compiled.inspect_llvm(compiled.signatures[0])
+    out = []
+    for definition in llvm_ir.split("\ndefine ")[1:]:
+        line = definition.split("\n", 1)[0]
+        if name in line and "cpython" not in line and "cfunc" not in line:
+            out.append(definition)
+    return out
+
+
 def _attributes(compiled, name):
     """The LLVM attributes (inline and from its attribute groups) of each definition of
     ``name`` in ``compiled``'s IR, leaving out its Python and C wrappers."""
     llvm_ir = compiled.inspect_llvm(compiled.signatures[0])
     groups = dict(re.findall(r"^attributes (#\d+) = \{(.*)\}$", llvm_ir, re.MULTILINE))
     out = []
-    for definition in llvm_ir.split("\ndefine ")[1:]:
+    for definition in _definitions(compiled, name):
         line = definition.split("\n", 1)[0]
-        if name in line and "cpython" not in line and "cfunc" not in line:
-            out.append(line + " " + " ".join(groups.get(g, "") for g in re.findall(r"#\d+", line)))
+        out.append(line + " " + " ".join(groups.get(g, "") for g in re.findall(r"#\d+", line)))
     return out
 
 
@@ -318,14 +329,7 @@ def test_compiled_apart_keeps_its_function_out_of_its_callers():
     assert "noinline" in apart[0] and "alwaysinline" not in apart[0]
     # The plain one was inlined and its definition dropped, or it is still marked so.
     assert not plain or "alwaysinline" in plain[0]
-    llvm_ir = _caller.inspect_llvm(_caller.signatures[0])
-    caller = [
-        d
-        for d in llvm_ir.split("\ndefine ")[1:]
-        if "_caller" in d.split("\n", 1)[0]
-        and "cpython" not in d.split("\n", 1)[0]
-        and "cfunc" not in d.split("\n", 1)[0]
-    ]
+    caller = _definitions(_caller, "_caller")
     assert len(caller) == 1
     calls = re.findall(r"call [^\n]*@(\S+?)\(", caller[0])
     assert any("_apart_body" in c for c in calls), calls
