@@ -88,19 +88,19 @@ def stall_blend(alpha, params):
     """Beard & McLain's blending function sigma(alpha) between linear and flat-plate lift.
 
     Beard & McLain write ``(1 + e^{-M(a-a0)} + e^{M(a+a0)}) / ((1 + e^{-M(a-a0)})(1 +
-    e^{M(a+a0)}))``. That equals ``1 - (1 - p)(1 - n)`` with the logistic terms
-    ``p = 1/(1 + e1)``, ``n = 1/(1 + e2)``, ``e1 = e^{-M(a-a0)}``, ``e2 = e^{M(a+a0)}``, a form
-    that cannot produce ``inf/inf`` when an exponential overflows. Since
-    ``e1 e2 = e^{2 M a0}`` is a constant, ``e2`` is obtained from ``e1`` by one division
-    (one exponential per evaluation instead of two).
+    e^{M(a+a0)}))``. Dividing numerator and denominator by ``e^{-M(a-a0)} e^{M(a+a0)}``
+    gives ``1 - 1 / ((1 + A)(1 + B))`` with ``A = e^{M(a-a0)}`` and ``B = e^{-M(a+a0)}``,
+    the form used here: one division and two exponentials, where the quotient form took
+    three divisions and one (in the CAPF's SIMD passes a division costs more than an
+    exponential: the RK4 pass ~7 % faster, ``docs/performance.md``); no ``inf/inf`` when an
+    exponential overflows (``A`` or ``B`` infinite gives ``sigma = 1``, the flat plate, the
+    original's limit).
     """
     m = params.stall_sharpness
     a0 = params.stall_alpha_rad
-    e1 = vm.exp(-m * (alpha - a0))
-    e2 = vm.exp(2.0 * m * a0) / e1
-    p = 1.0 / (1.0 + e1)
-    n = 1.0 / (1.0 + e2)
-    return 1.0 - (1.0 - p) * (1.0 - n)
+    above = vm.exp(m * (alpha - a0))
+    below = vm.exp(-m * (alpha + a0))
+    return 1.0 - 1.0 / ((1.0 + above) * (1.0 + below))
 
 
 @register_jitable(inline="always")
