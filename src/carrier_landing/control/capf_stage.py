@@ -10,15 +10,17 @@ and log-weight); the first and the last run over a range of particles.
 
 * ``settings.vectorised`` (the default): in passes over ``workspace.lanes``, one row per
   quantity and one column per particle: the moves (a scalar loop, indexed by parent), each
-  RK4 substep and the cost (loops LLVM compiles to SIMD code, 4 particles at a time with
-  AVX2 and 8 with AVX-512, which the two passes ask for with
+  RK4 substep, the cost and the barrier's terms (:func:`_cost_lanes`: a term that vanishes
+  for every particle of the pass is left out) (loops LLVM compiles to SIMD code, 4
+  particles at a time with AVX2 and 8 with AVX-512, which the passes ask for with
   :func:`~carrier_landing.vecmath.wide_vectors`; their maths is
   :mod:`carrier_landing.vecmath`'s, without a library call or a branch), the
   bookkeeping (scalar); with ``settings.parallel`` in chunks of :data:`_CHUNK` particles on
   all cores;
 * otherwise particle by particle (the reference path), on one core or all.
 
-``tests/test_capf_vector.py`` checks that the paths agree to round-off and
+``tests/test_capf_vector.py`` checks that the paths agree to round-off,
+``tests/test_capf_cost_pass.py`` the cost pass's terms against Eq. 33 summed directly, and
 ``tests/test_capf_controller.py`` that serial and parallel agree: to the last bit on the
 particle-by-particle path (one compiled body), to round-off on the vectorised one (its
 serial loop and parallel chunks end up compiled into different callers, where fast-math
@@ -30,18 +32,29 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange
-from numba.extending import register_jitable
+from numba import njit, prange, types
+from numba.extending import overload, register_jitable
 
 from carrier_landing.aircraft.integrate import rk4_tuple
 from carrier_landing.control.capf_types import (
     INPUTS_HARD,
+    INPUTS_SOFT,
     LANE_BLOCK,
+    NUM_MARGIN_PAIRS,
     PRIOR_INCREMENTAL,
     whole_lane_blocks,
 )
 from carrier_landing.control.problem import project_control
-from carrier_landing.control.rollout import stage_cost_penalty, stage_transition
+from carrier_landing.control.rollout import (
+    barrier_square,
+    barrier_vanishes,
+    input_barrier,
+    larger_of_pairs,
+    stage_cost_margins,
+    stage_cost_penalty,
+    stage_transition,
+    written_out,
+)
 from carrier_landing.vecmath import INLINE_OPTIONS, compiled_apart, wide_vectors
 
 # The kernels' fast-math flags: LLVM fast-math without ``nnan`` / ``ninf``, so that the
@@ -73,12 +86,30 @@ def forward_stage(s, problem, aircraft, inputs, ws, t, scales):
             _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
 
 
+def store_column(lanes, row, j, values):
+    """``lanes[row + i, j] = values[i]`` for each value of a tuple (a SIMD pass writing
+    several rows of one column)."""
+    for i, value in enumerate(values):
+        lanes[row + i, j] = value
+
+
+@overload(store_column, jit_options=INLINE_OPTIONS)
+def _store_column_overload(lanes, row, j, values):
+    # Written out per tuple length (rollout.written_out).
+    if not isinstance(values, types.UniTuple):
+        return None
+    body = "".join(f"    lanes[row + {i}, j] = values[{i}]\n" for i in range(values.count))
+    return written_out("store_column", "lanes, row, j, values", body or "    pass\n")
+
+
 # Rows of ``workspace.lanes`` in the vectorised stage: the state (0-5), the move (6-7),
-# the parent's move (8-9), the stage cost (10) and the barrier penalty (11).
+# the parent's move (8-9), the stage cost (10), the barrier penalty (11) and the larger
+# margin of each pair of state margins (12 on, capf_types.LANE_ROWS in all).
 _LANE_CONTROL = 6
 _LANE_PREVIOUS = 8
 _LANE_COST = 10
 _LANE_PENALTY = 11
+_LANE_PAIRS = 12
 
 
 @register_jitable(**INLINE_OPTIONS)
@@ -239,7 +270,31 @@ def _rk4_lanes(lanes, start, stop, wind_x, wind_h, aircraft, h):
 @register_jitable
 def _cost_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, wind_h):
     """The stage cost and barrier penalty of particles ``start .. stop-1`` at the state
-    reached (a SIMD loop over :func:`~carrier_landing.control.rollout.stage_cost_penalty`)."""
+    reached (the terms of :func:`~carrier_landing.control.rollout.stage_cost_penalty`).
+
+    With ``paired_state_barrier`` (the default), in SIMD passes over the lanes: the cost and
+    the larger margin of each pair (:func:`_cost_pair_lanes`); then each pair's barrier
+    term, skipped where it vanishes for every particle of the range (its ``phi^2`` would be
+    exactly 0 for each, so the sum has the same bits); then the soft input limits' terms.
+    In the approach only the speed and heave-velocity pairs are usually near enough their
+    limits to count, and the skipped terms were most of the pass (docs/performance.md).
+    Otherwise in one pass over :func:`~carrier_landing.control.rollout.stage_cost_penalty`.
+    """
+    if not s.paired_state_barrier:
+        _cost_penalty_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, wind_h)
+        return
+    _cost_pair_lanes(problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, wind_h)
+    for r in range(_LANE_PAIRS, _LANE_PAIRS + NUM_MARGIN_PAIRS):
+        if _barrier_counts(lanes, r, start, stop, s.barrier_beta):
+            _add_barrier_term(lanes, r, start, stop, s.barrier_alpha, s.barrier_beta)
+    if s.input_constraints == INPUTS_SOFT:
+        _add_input_barrier(s, problem, lanes, start, stop)
+
+
+@register_jitable
+def _cost_penalty_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, wind_h):
+    """The stage cost and barrier penalty in one SIMD loop over
+    :func:`~carrier_landing.control.rollout.stage_cost_penalty` (every margin's term)."""
     wide_vectors()
     for i in range(stop - start):
         j = np.uint64(start + i)  # unsigned: no negative-index wraparound (it stops SIMD)
@@ -251,6 +306,57 @@ def _cost_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, 
         )
         lanes[_LANE_COST, j] = cost
         lanes[_LANE_PENALTY, j] = penalty
+
+
+@register_jitable
+def _cost_pair_lanes(problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, wind_h):
+    """The stage cost and the larger margin of each pair of state margins into the lanes
+    (a SIMD loop over :func:`~carrier_landing.control.rollout.stage_cost_margins`); the
+    penalty row set to 0 for the terms to be added."""
+    wide_vectors()
+    for i in range(stop - start):
+        j = np.uint64(start + i)
+        state = (lanes[0, j], lanes[1, j], lanes[2, j], lanes[3, j], lanes[4, j], lanes[5, j])
+        control = (lanes[_LANE_CONTROL, j], lanes[_LANE_CONTROL + 1, j])
+        previous = (lanes[_LANE_PREVIOUS, j], lanes[_LANE_PREVIOUS + 1, j])
+        cost, margins = stage_cost_margins(
+            problem, aircraft, state, control, previous, deck_heave_m, wind_x, wind_h
+        )
+        lanes[_LANE_COST, j] = cost
+        lanes[_LANE_PENALTY, j] = 0.0
+        store_column(lanes, _LANE_PAIRS, j, larger_of_pairs(margins))
+
+
+@register_jitable
+def _barrier_counts(lanes, row, start, stop, beta):
+    """How many particles' margins in ``lanes[row]`` have a barrier term that does not
+    vanish (:func:`~carrier_landing.control.rollout.barrier_vanishes`; a NaN counts)."""
+    count = 0
+    for i in range(stop - start):
+        j = np.uint64(start + i)
+        count += 0 if barrier_vanishes(lanes[row, j], beta) else 1
+    return count
+
+
+@register_jitable
+def _add_barrier_term(lanes, row, start, stop, alpha, beta):
+    """Add the barrier term of the margins in ``lanes[row]`` to the penalty row (SIMD)."""
+    wide_vectors()
+    for i in range(stop - start):
+        j = np.uint64(start + i)
+        lanes[_LANE_PENALTY, j] += barrier_square(lanes[row, j], alpha, beta)
+
+
+@register_jitable
+def _add_input_barrier(s, problem, lanes, start, stop):
+    """Add the soft input limits' terms (:func:`~carrier_landing.control.rollout.input_barrier`)
+    to the penalty row (SIMD)."""
+    wide_vectors()
+    for i in range(stop - start):
+        j = np.uint64(start + i)
+        control = (lanes[_LANE_CONTROL, j], lanes[_LANE_CONTROL + 1, j])
+        previous = (lanes[_LANE_PREVIOUS, j], lanes[_LANE_PREVIOUS + 1, j])
+        lanes[_LANE_PENALTY, j] += input_barrier(s, problem, control, previous)
 
 
 # The parallel chunks' compiled vectorised stage. The serial stage is compiled into the

@@ -15,6 +15,8 @@ from typing import NamedTuple
 import numpy as np
 from numba.extending import register_jitable
 
+from carrier_landing.control.problem import STATE_MARGIN_NAMES
+
 # Modes of the kernel (the integer fields of CapfSettings).
 SMOOTHER_GENEALOGY = 0
 SMOOTHER_FFBSM = 1
@@ -30,6 +32,10 @@ INPUTS_HARD = 1  # every move projected onto the box-and-increment set (Eq. 36)
 # Columns of the vectorised stage's ``lanes`` come in blocks of this many (a multiple of the
 # SIMD width: 4 doubles with AVX2, 8 with AVX-512).
 LANE_BLOCK = 8
+# Pairs of opposite state margins (u, w, alpha, theta, q: an upper and a lower limit each)
+# and the rows of the vectorised stage's ``lanes``: 12 for the stage, one per pair.
+NUM_MARGIN_PAIRS = len(STATE_MARGIN_NAMES) // 2
+LANE_ROWS = 12 + NUM_MARGIN_PAIRS
 
 
 @register_jitable
@@ -176,7 +182,7 @@ class CapfWorkspace(NamedTuple):
         info: the diagnostics, ``(len(INFO_NAMES),)`` (:data:`INFO`).
         control: the control of the solve, ``(2,)``.
         lanes: the stage being built in the vectorised forward stage, one row per
-            quantity and one column per particle, ``(12, N)`` padded to whole
+            quantity and one column per particle, ``(LANE_ROWS, N)`` padded to whole
             :data:`LANE_BLOCK` blocks.
     """
 
@@ -225,5 +231,5 @@ def allocate_workspace(num_particles: int, horizon: int) -> CapfWorkspace:
         buckets=np.zeros(1 << (2 * n - 1).bit_length(), dtype=np.int64),
         info=np.zeros(NUM_INFO),
         control=np.zeros(2),
-        lanes=np.zeros((12, whole_lane_blocks(n))),
+        lanes=np.zeros((LANE_ROWS, whole_lane_blocks(n))),
     )

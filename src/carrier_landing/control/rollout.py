@@ -42,6 +42,12 @@ BARRIER_CUTOFF = -8.0
 
 
 @register_jitable(**INLINE_OPTIONS)
+def barrier_vanishes(g, beta):
+    """Whether :func:`barrier_square` gives exactly 0 at margin ``g``: ``beta g < -8``."""
+    return beta * g < BARRIER_CUTOFF
+
+
+@register_jitable(**INLINE_OPTIONS)
 def barrier_square(g, alpha, beta):
     """``phi(g)^2`` of the softplus barrier (Eq. 33), set to 0 where ``beta g < -8``.
 
@@ -50,7 +56,16 @@ def barrier_square(g, alpha, beta):
     0 selected below the threshold (no branch, so that a loop over particles vectorises).
     """
     phi = softplus_barrier(g, alpha, beta)
-    return 0.0 if beta * g < BARRIER_CUTOFF else phi * phi
+    return 0.0 if barrier_vanishes(g, beta) else phi * phi
+
+
+def written_out(name: str, arguments: str, body: str):
+    """A function ``name(arguments)`` compiled from the source lines ``body``: the
+    overloads below write a loop over a tuple out term by term (a loop over a tuple
+    compiles to a switch on the index, which stops the vectoriser)."""
+    namespace = {"square": barrier_square}
+    exec(f"def {name}({arguments}):\n{body}", namespace)  # noqa: S102 (generated per length)
+    return namespace[name]
 
 
 def barrier_sum(margins, alpha, beta):
@@ -60,15 +75,11 @@ def barrier_sum(margins, alpha, beta):
 
 @overload(barrier_sum, jit_options=INLINE_OPTIONS)
 def _barrier_sum_overload(margins, alpha, beta):
-    # Compiled as one written-out sum per tuple length: a loop over a tuple compiles to a
-    # switch on the index, which stops the vectoriser.
+    # One written-out sum per tuple length.
     if not isinstance(margins, types.UniTuple):
         return None
     terms = " + ".join(f"square(margins[{i}], alpha, beta)" for i in range(margins.count))
-    namespace = {"square": barrier_square}
-    source = f"def barrier_sum(margins, alpha, beta):\n    return {terms or '0.0'}\n"
-    exec(source, namespace)  # noqa: S102 (generated: one term per margin)
-    return namespace["barrier_sum"]
+    return written_out("barrier_sum", "margins, alpha, beta", f"    return {terms or '0.0'}\n")
 
 
 def larger_of_pairs(margins):
@@ -78,14 +89,11 @@ def larger_of_pairs(margins):
 
 @overload(larger_of_pairs, jit_options=INLINE_OPTIONS)
 def _larger_of_pairs_overload(margins):
-    # Written out per tuple length, as barrier_sum (no loop over a tuple in a SIMD loop).
+    # Written out per tuple length, as barrier_sum.
     if not isinstance(margins, types.UniTuple) or margins.count % 2:
         return None
     terms = "".join(f"max(margins[{i}], margins[{i + 1}]), " for i in range(0, margins.count, 2))
-    source = f"def larger_of_pairs(margins):\n    return ({terms})\n"
-    namespace: dict = {}
-    exec(source, namespace)  # noqa: S102 (generated: one term per pair)
-    return namespace["larger_of_pairs"]
+    return written_out("larger_of_pairs", "margins", f"    return ({terms})\n")
 
 
 def paired_state_barrier_exact(problem, beta: float) -> bool:
@@ -131,12 +139,14 @@ def check_paired_state_barrier(settings, problem, builder: str) -> None:
 
 
 @register_jitable(**INLINE_OPTIONS)
-def stage_cost_penalty(
-    settings, problem, aircraft, state, control, previous_control, deck_heave_m, wind_x, wind_h
+def stage_cost_margins(
+    problem, aircraft, state, control, previous_control, deck_heave_m, wind_x, wind_h
 ):
-    """The cost and barrier penalty of a horizon step at the state it reached:
-    ``(J_t, sum phi(g)^2)`` (arguments as :func:`stage_transition`, ``state`` = ``x_{t+1}``).
-    """
+    """The cost of a horizon step at the state it reached and that state's margins:
+    ``(J_t, margins)``, ``J_t`` with the soft load-factor limit when ``q_load > 0`` and
+    ``inf`` where not finite, the margins those of
+    :func:`~carrier_landing.control.problem.state_margins` (arguments as
+    :func:`stage_transition`, ``state`` = ``x_{t+1}``)."""
     cost, margins = stage_cost_and_margins(
         state, control, previous_control, deck_heave_m, wind_x, wind_h, problem
     )
@@ -144,13 +154,37 @@ def stage_cost_penalty(
         cost += load_penalty(state, control, wind_x, wind_h, aircraft, problem)
     if not math.isfinite(cost):
         cost = np.inf
+    return cost, margins
+
+
+@register_jitable(**INLINE_OPTIONS)
+def input_barrier(settings, problem, control, previous_control):
+    """``sum phi(g)^2`` over the input margins (the soft input limits of the traditional
+    CAPF; :func:`~carrier_landing.control.problem.input_margins`)."""
+    margins = input_margins(control, previous_control, problem)
+    return barrier_sum(margins, settings.barrier_alpha, settings.barrier_beta)
+
+
+@register_jitable(**INLINE_OPTIONS)
+def stage_cost_penalty(
+    settings, problem, aircraft, state, control, previous_control, deck_heave_m, wind_x, wind_h
+):
+    """The cost and barrier penalty of a horizon step at the state it reached:
+    ``(J_t, sum phi(g)^2)`` (arguments as :func:`stage_transition`, ``state`` = ``x_{t+1}``):
+    :func:`stage_cost_margins`, then the barrier over the state margins (the larger of each
+    pair where ``settings.paired_state_barrier``) and, with soft inputs, :func:`input_barrier`.
+    The CAPF's vectorised stage sums the same terms pass by pass (``capf_stage._cost_lanes``).
+    """
+    cost, margins = stage_cost_margins(
+        problem, aircraft, state, control, previous_control, deck_heave_m, wind_x, wind_h
+    )
     alpha, beta = settings.barrier_alpha, settings.barrier_beta
     if settings.paired_state_barrier:  # exact then (paired_state_barrier_exact)
         penalty = barrier_sum(larger_of_pairs(margins), alpha, beta)
     else:
         penalty = barrier_sum(margins, alpha, beta)
     if settings.input_constraints == INPUTS_SOFT:
-        penalty += barrier_sum(input_margins(control, previous_control, problem), alpha, beta)
+        penalty += input_barrier(settings, problem, control, previous_control)
     return cost, penalty
 
 
