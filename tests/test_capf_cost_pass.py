@@ -30,8 +30,8 @@ def _compiled_pass(settings, problem, aircraft, lanes, n, wind_x, wind_h):
     _cost_lanes(settings, problem, aircraft, lanes, 0, n, 0.0, wind_x, wind_h)
 
 
-def _cost_pass(settings, lanes, n, wind_x, wind_h):
-    _compiled_pass(settings, PROBLEM, PRESET.params, lanes, n, wind_x, wind_h)
+def _cost_pass(settings, lanes, n, wind_x, wind_h, problem=PROBLEM):
+    _compiled_pass(settings, problem, PRESET.params, lanes, n, wind_x, wind_h)
 
 
 @njit(fastmath=FASTMATH, error_model="numpy")
@@ -46,9 +46,9 @@ def _compiled_columns(settings, problem, aircraft, lanes, n, wind_x, wind_h, out
     return out
 
 
-def _column_by_column(settings, lanes, n, wind_x, wind_h, out):
+def _column_by_column(settings, lanes, n, wind_x, wind_h, out, problem=PROBLEM):
     """``stage_cost_penalty`` of each column on its own (the particle-by-particle path)."""
-    return _compiled_columns(settings, PROBLEM, PRESET.params, lanes, n, wind_x, wind_h, out)
+    return _compiled_columns(settings, problem, PRESET.params, lanes, n, wind_x, wind_h, out)
 
 
 def _oracle_penalty(lanes, j, soft, beta=BETA):
@@ -147,16 +147,37 @@ def test_where_the_pairs_are_not_exact_every_margin_counts():
     assert np.all(np.asarray(expected) - larger_only > 1e-6)
 
 
-def test_a_particle_whose_state_is_not_a_number_gets_a_nan_penalty():
+@pytest.mark.parametrize("q_load", [0.0, 50.0], ids=["no load limit", "soft load limit"])
+def test_a_particle_whose_state_is_not_a_number_gets_a_nan_penalty(q_load):
     """A NaN margin counts as a term that does not vanish: that particle's penalty is NaN
-    (as the particle-by-particle path gives), and the others' are unchanged."""
+    and its cost infinite (as the particle-by-particle path gives), the others' unchanged."""
     settings = _settings()
+    problem = PROBLEM._replace(q_load=q_load)
     lanes = _lanes(_slow())
     reference = lanes.copy()
     lanes[5, 4] = np.nan
-    _cost_pass(settings, lanes, N, *WIND)
-    _cost_pass(settings, reference, N, *WIND)
-    assert np.isnan(lanes[11, 4])
+    _cost_pass(settings, lanes, N, *WIND, problem)
+    _cost_pass(settings, reference, N, *WIND, problem)
+    assert np.isnan(lanes[11, 4]) and lanes[10, 4] == np.inf
     others = np.arange(N) != 4
-    np.testing.assert_array_equal(lanes[11, others], reference[11, others])
+    np.testing.assert_array_equal(lanes[10:12, others], reference[10:12, others])
     assert np.all(reference[11] == 0.0)
+
+
+def test_the_soft_load_limit_enters_the_cost():
+    """With ``q_load > 0`` the cost pass adds the load-factor penalty in a loop of its own:
+    the costs equal ``stage_cost_penalty``'s column by column, and where the load factor
+    leaves its band they exceed the costs without it (heave velocities of +10 and -6 m/s:
+    load factors of ~26 and ~-8 g, far outside the band of -0.5 .. 2.5 g), nowhere else."""
+    settings = _settings()
+    columns = _with(_with(_approach(), 3, w=10.0), 8, w=-6.0)
+    loaded = PROBLEM._replace(q_load=50.0)
+    lanes, plain = _lanes(columns), _lanes(columns)
+    alone = _column_by_column(settings, lanes, N, *WIND, np.empty((2, N)), loaded)
+    _cost_pass(settings, lanes, N, *WIND, loaded)
+    _cost_pass(settings, plain, N, *WIND)
+    np.testing.assert_allclose(lanes[10], alone[0], rtol=1e-13)
+    np.testing.assert_array_equal(lanes[11], plain[11])
+    extra = lanes[10] - plain[10]
+    assert extra[3] > 1.0 and extra[8] > 1.0
+    assert np.all(extra[[0, 1, 2, 4, 5]] == 0.0)

@@ -295,6 +295,32 @@ def test_float_bits_are_the_ieee_bits():
     np.testing.assert_array_equal(out[1], x.view(np.int64))
 
 
+@njit(fastmath=FASTMATH, error_model="numpy")
+def _finite_of_computed(x, out):
+    """``vm.isfinite`` of a value computed under the kernels' flags, in a SIMD loop and
+    in a scalar one (the pattern whose ``math.isfinite`` LLVM folded to true)."""
+    vm.wide_vectors()
+    for i in range(np.uint64(x.shape[0])):
+        out[0, i] = vm.isfinite(2.0 * x[i] * x[i] + 1.0)
+    for i in range(x.shape[0]):
+        c = 2.0 * x[i] * x[i] + 1.0
+        out[1, i] = c if vm.isfinite(c) else np.inf
+
+
+def test_isfinite_holds_under_the_kernels_fast_math_flags():
+    """NaN and infinities of a computed value are not finite, every finite value is
+    (the largest, the smallest subnormal, signed zeros), in a kernel compiled with the
+    kernels' flags; called from Python it is ``math.isfinite``."""
+    x = np.array([0.0, -0.0, 1.0, np.nan, np.inf, -np.inf, 5e-324, 1e154, 1e155, -3.0] * 2)
+    with np.errstate(over="ignore", invalid="ignore"):
+        computed = 2.0 * x * x + 1.0
+    out = np.empty((2, x.size))
+    _finite_of_computed(x, out)
+    np.testing.assert_array_equal(out[0], np.isfinite(computed))
+    np.testing.assert_array_equal(out[1], np.where(np.isfinite(computed), computed, np.inf))
+    assert [vm.isfinite(v) for v in (1.0, np.nan, -np.inf)] == [True, False, False]
+
+
 def _apart_body(x):
     vm.compiled_apart()
     return 2.0 * x + 1.0

@@ -345,3 +345,25 @@ def _softplus_overload(z):
     if _is_real(z):
         return lambda z: _softplus_kernel(float(z))
     return None
+
+
+# The exponent field of a float64: all ones for an infinity or a NaN.
+_EXPONENT_BITS = 0x7FF0000000000000
+
+
+def isfinite(x):
+    """``math.isfinite(x)``; in a kernel, a test of the exponent bits.
+
+    With the kernels' fast-math flags together (``capf_stage.FASTMATH``, no ``nnan`` or
+    ``ninf`` among them), LLVM folded ``math.isfinite`` of a computed value to true: a NaN
+    cost passed a finiteness check in the CAPF's cost pass, though none of the flags
+    folds it alone (``tests/test_vecmath.py``). An integer test of the bits is out of the
+    floating-point flags' reach."""
+    return math.isfinite(x)
+
+
+@overload(isfinite, jit_options=INLINE_OPTIONS)
+def _isfinite_overload(x):
+    if isinstance(x, types.Float):
+        return lambda x: (float_bits(x) & _EXPONENT_BITS) != _EXPONENT_BITS
+    return None

@@ -44,13 +44,13 @@ from carrier_landing.control.capf_types import (
     PRIOR_INCREMENTAL,
     whole_lane_blocks,
 )
-from carrier_landing.control.problem import project_control
+from carrier_landing.control.problem import load_penalty, project_control, stage_cost_and_margins
 from carrier_landing.control.rollout import (
     barrier_square,
     barrier_vanishes,
+    finished_cost,
     input_barrier,
     larger_of_pairs,
-    stage_cost_margins,
     stage_cost_penalty,
     stage_transition,
     written_out,
@@ -267,6 +267,14 @@ def _rk4_lanes(lanes, start, stop, wind_x, wind_h, aircraft, h):
         lanes[5, j] = nxt[5]
 
 
+@register_jitable(**INLINE_OPTIONS)
+def _column(lanes, j):
+    """The state, the move and the parent's move in column ``j`` of the lanes."""
+    state = (lanes[0, j], lanes[1, j], lanes[2, j], lanes[3, j], lanes[4, j], lanes[5, j])
+    control = (lanes[_LANE_CONTROL, j], lanes[_LANE_CONTROL + 1, j])
+    return state, control, (lanes[_LANE_PREVIOUS, j], lanes[_LANE_PREVIOUS + 1, j])
+
+
 @register_jitable
 def _cost_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, wind_h):
     """The stage cost and barrier penalty of particles ``start .. stop-1`` at the state
@@ -276,14 +284,15 @@ def _cost_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, 
     the larger margin of each pair (:func:`_cost_pair_lanes`); then each pair's barrier
     term, skipped where it vanishes for every particle of the range (its ``phi^2`` would be
     exactly 0 for each, so the sum has the same bits); then the soft input limits' terms.
-    In the approach only the speed and heave-velocity pairs are usually near enough their
-    limits to count, and the skipped terms were most of the pass (docs/performance.md).
-    Otherwise in one pass over :func:`~carrier_landing.control.rollout.stage_cost_penalty`.
+    In the approach only the speed pair usually counts (docs/performance.md). Otherwise in
+    one pass over :func:`~carrier_landing.control.rollout.stage_cost_penalty`.
     """
     if not s.paired_state_barrier:
         _cost_penalty_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, wind_h)
         return
-    _cost_pair_lanes(problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, wind_h)
+    _cost_pair_lanes(problem, lanes, start, stop, deck_heave_m, wind_x, wind_h)
+    if problem.q_load > 0.0:
+        _add_load_penalty(problem, aircraft, lanes, start, stop, wind_x, wind_h)
     for r in range(_LANE_PAIRS, _LANE_PAIRS + NUM_MARGIN_PAIRS):
         if _barrier_counts(lanes, r, start, stop, s.barrier_beta):
             _add_barrier_term(lanes, r, start, stop, s.barrier_alpha, s.barrier_beta)
@@ -298,9 +307,7 @@ def _cost_penalty_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, 
     wide_vectors()
     for i in range(stop - start):
         j = np.uint64(start + i)  # unsigned: no negative-index wraparound (it stops SIMD)
-        state = (lanes[0, j], lanes[1, j], lanes[2, j], lanes[3, j], lanes[4, j], lanes[5, j])
-        control = (lanes[_LANE_CONTROL, j], lanes[_LANE_CONTROL + 1, j])
-        previous = (lanes[_LANE_PREVIOUS, j], lanes[_LANE_PREVIOUS + 1, j])
+        state, control, previous = _column(lanes, j)
         cost, penalty = stage_cost_penalty(
             s, problem, aircraft, state, control, previous, deck_heave_m, wind_x, wind_h
         )
@@ -309,22 +316,35 @@ def _cost_penalty_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, 
 
 
 @register_jitable
-def _cost_pair_lanes(problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, wind_h):
-    """The stage cost and the larger margin of each pair of state margins into the lanes
-    (a SIMD loop over :func:`~carrier_landing.control.rollout.stage_cost_margins`); the
-    penalty row set to 0 for the terms to be added."""
+def _cost_pair_lanes(problem, lanes, start, stop, deck_heave_m, wind_x, wind_h):
+    """The stage cost and the larger margin of each pair of state margins into the lanes,
+    the penalty row set to 0 (a SIMD loop over the terms of
+    :func:`~carrier_landing.control.rollout.stage_cost_margins` but the load penalty: in
+    this loop LLVM would compute that for every particle even with ``q_load`` = 0, ~5 us a
+    solve); the cost ``inf`` where not finite (finished again after the load penalty: the
+    same as finishing once, since that penalty is never -inf)."""
     wide_vectors()
     for i in range(stop - start):
         j = np.uint64(start + i)
-        state = (lanes[0, j], lanes[1, j], lanes[2, j], lanes[3, j], lanes[4, j], lanes[5, j])
-        control = (lanes[_LANE_CONTROL, j], lanes[_LANE_CONTROL + 1, j])
-        previous = (lanes[_LANE_PREVIOUS, j], lanes[_LANE_PREVIOUS + 1, j])
-        cost, margins = stage_cost_margins(
-            problem, aircraft, state, control, previous, deck_heave_m, wind_x, wind_h
+        state, control, previous = _column(lanes, j)
+        cost, margins = stage_cost_and_margins(
+            state, control, previous, deck_heave_m, wind_x, wind_h, problem
         )
-        lanes[_LANE_COST, j] = cost
+        lanes[_LANE_COST, j] = finished_cost(cost)
         lanes[_LANE_PENALTY, j] = 0.0
         store_column(lanes, _LANE_PAIRS, j, larger_of_pairs(margins))
+
+
+@register_jitable
+def _add_load_penalty(problem, aircraft, lanes, start, stop, wind_x, wind_h):
+    """Add the soft load-factor limit to the cost row and finish the cost (``inf`` where
+    not finite), as :func:`~carrier_landing.control.rollout.stage_cost_margins` does."""
+    wide_vectors()
+    for i in range(stop - start):
+        j = np.uint64(start + i)
+        state, control, _ = _column(lanes, j)
+        load = load_penalty(state, control, wind_x, wind_h, aircraft, problem)
+        lanes[_LANE_COST, j] = finished_cost(lanes[_LANE_COST, j] + load)
 
 
 @register_jitable
@@ -354,8 +374,7 @@ def _add_input_barrier(s, problem, lanes, start, stop):
     wide_vectors()
     for i in range(stop - start):
         j = np.uint64(start + i)
-        control = (lanes[_LANE_CONTROL, j], lanes[_LANE_CONTROL + 1, j])
-        previous = (lanes[_LANE_PREVIOUS, j], lanes[_LANE_PREVIOUS + 1, j])
+        _, control, previous = _column(lanes, j)
         lanes[_LANE_PENALTY, j] += input_barrier(s, problem, control, previous)
 
 

@@ -26,6 +26,7 @@ import numpy as np
 from numba import types
 from numba.extending import overload, register_jitable
 
+from carrier_landing import vecmath as vm
 from carrier_landing.aircraft.integrate import rk4_tuple
 from carrier_landing.control.capf_types import INPUTS_SOFT
 from carrier_landing.control.problem import (
@@ -152,9 +153,14 @@ def stage_cost_margins(
     )
     if problem.q_load > 0.0:
         cost += load_penalty(state, control, wind_x, wind_h, aircraft, problem)
-    if not math.isfinite(cost):
-        cost = np.inf
-    return cost, margins
+    return finished_cost(cost), margins
+
+
+@register_jitable(**INLINE_OPTIONS)
+def finished_cost(cost):
+    """A stage cost as the weights take it: ``inf`` where it is not finite (the test of
+    :func:`carrier_landing.vecmath.isfinite`, which fast-math cannot fold away)."""
+    return cost if vm.isfinite(cost) else np.inf
 
 
 @register_jitable(**INLINE_OPTIONS)
