@@ -20,18 +20,18 @@ from carrier_landing.control.capf_types import LANE_ROWS
 from carrier_landing.control.problem import input_margins, state_margins
 from carrier_landing.control.rollout import stage_cost_penalty
 
-ALPHA = BETA = 10.0
+ALPHA, BETA = 14.0, 10.0  # alpha > beta: either taken for the other in a pass shows
 N = 16
 CUT_OFF_SLACK = 18 * 1.2e-9
 
 
 @njit(fastmath=FASTMATH, error_model="numpy")
-def _compiled_pass(settings, problem, aircraft, lanes, n, wind_x, wind_h):
-    _cost_lanes(settings, problem, aircraft, lanes, 0, n, 0.0, wind_x, wind_h)
+def _compiled_pass(settings, problem, aircraft, lanes, start, stop, wind_x, wind_h):
+    _cost_lanes(settings, problem, aircraft, lanes, start, stop, 0.0, wind_x, wind_h)
 
 
-def _cost_pass(settings, lanes, n, wind_x, wind_h, problem=PROBLEM):
-    _compiled_pass(settings, problem, PRESET.params, lanes, n, wind_x, wind_h)
+def _cost_pass(settings, lanes, n, wind_x, wind_h, problem=PROBLEM, start=0):
+    _compiled_pass(settings, problem, PRESET.params, lanes, start, n, wind_x, wind_h)
 
 
 @njit(fastmath=FASTMATH, error_model="numpy")
@@ -101,13 +101,18 @@ CASES = {
         _with(_approach(), 6, theta=0.33), 11, w=16.0
     ),
     "one slow particle among approaching ones": _with(_slow(), 9, u=70.0, q=-0.95),
+    "the first particle alone near the pitch-rate limit": _with(_approach(), 0, q=0.9),
+    "the last particle alone near the pitch limit": _with(_approach(), N - 1, theta=0.33),
+    "slow, at 30 m/s: the speed term small but counting": [
+        (x + [0.0, 0.0, 20.0, 0.0, 0.0, 0.0], u, p) for x, u, p in _slow()
+    ],
 }
 
 
 def _settings(improved=True, paired=True):
     settings = make_controller(N, (0.02, 0.04), 2.0, improved=improved).settings
-    assert settings.paired_state_barrier
-    return settings._replace(paired_state_barrier=paired)
+    assert settings.paired_state_barrier and settings.barrier_beta == BETA
+    return settings._replace(paired_state_barrier=paired, barrier_alpha=ALPHA)
 
 
 @pytest.mark.parametrize("improved", [True, False], ids=["hard inputs", "soft inputs"])
@@ -130,6 +135,24 @@ def test_the_cost_pass_sums_every_term_that_counts(name, paired, improved):
     np.testing.assert_allclose(lanes[11], alone[1], rtol=1e-13, atol=1e-300)
     if name == "every term vanishing" and improved:
         assert np.all(lanes[11] == 0.0)  # not the garbage left in the row
+
+
+def test_a_pass_over_part_of_the_columns_counts_and_writes_only_those():
+    """A pass over columns 3 .. 12 (a parallel chunk's range): the terms counted there
+    alone (a particle near the pitch-rate limit at column 2, outside, adds no term
+    inside; one near the pitch limit at column 12, the range's last, does), nothing
+    written outside."""
+    settings = _settings()
+    lanes = _lanes(_with(_with(_slow(), 2, u=70.0, q=0.9), 12, u=70.0, theta=0.33))
+    lanes[12:] = -1e3  # pairs' rows outside the range: a margin whose term would vanish
+    before = lanes.copy()
+    _cost_pass(settings, lanes, 13, *WIND, start=3)
+    inside = np.arange(N)
+    inside = (inside >= 3) & (inside < 13)
+    np.testing.assert_array_equal(lanes[:, ~inside], before[:, ~inside])
+    expected = [_oracle_penalty(lanes, j, soft=False) for j in range(3, 13)]
+    np.testing.assert_allclose(lanes[11, inside], expected, rtol=1e-12, atol=CUT_OFF_SLACK)
+    assert lanes[11, 12] > 1e-4 and np.all(lanes[11, 3:12] == 0.0)
 
 
 def test_where_the_pairs_are_not_exact_every_margin_counts():

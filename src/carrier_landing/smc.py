@@ -24,14 +24,14 @@ def normalize_log_weights(log_weights, out):
     top = -np.inf
     for i in range(n):
         v = log_weights[i]
-        if v > top and math.isfinite(v):
+        if v > top and vm.isfinite(v):
             top = v
     if top == -np.inf:
         return -np.inf
     total = 0.0
     for i in range(n):
         v = log_weights[i]
-        e = math.exp(v - top) if math.isfinite(v) else 0.0
+        e = math.exp(v - top) if vm.isfinite(v) else 0.0
         out[i] = e
         total += e
     for i in range(n):

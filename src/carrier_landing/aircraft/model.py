@@ -91,10 +91,11 @@ def stall_blend(alpha, params):
     e^{M(a+a0)}))``. With ``e1, e2`` its two exponentials, ``(1 + e1)(1 + e2) - e1 e2 = 1 +
     e1 + e2``, so it equals ``1 - 1 / ((1 + A)(1 + B))`` with ``A = 1/e1 = e^{M(a-a0)}`` and
     ``B = 1/e2 = e^{-M(a+a0)}``, the form used here: one division and two exponentials,
-    where the quotient form took three divisions and one (in the CAPF's SIMD passes a
-    division costs more than an exponential: the RK4 pass ~7 % faster,
-    ``docs/performance.md``). No ``inf/inf`` when an exponential overflows: ``A`` or ``B``
-    infinite gives ``sigma = 1``, the flat plate, the original's limit.
+    where the form before it, ``1 - (1 - p)(1 - n)`` with logistic ``p``, ``n``, took three
+    divisions and one (in the CAPF's SIMD passes a division costs more than an exponential:
+    the RK4 pass ~7 % faster, ``docs/performance.md``). No ``inf/inf`` when an exponential
+    overflows: ``A`` or ``B`` infinite gives ``sigma = 1``, the flat plate, the original's
+    limit.
     """
     m = params.stall_sharpness
     a0 = params.stall_alpha_rad

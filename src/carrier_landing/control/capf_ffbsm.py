@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 from numba.extending import register_jitable
 
+from carrier_landing import vecmath as vm
 from carrier_landing.control.capf_stage import FASTMATH
 from carrier_landing.control.capf_types import PRIOR_INCREMENTAL
 from carrier_landing.vecmath import INLINE_OPTIONS, float_bits
@@ -158,7 +159,7 @@ def _ffbsm_step_unjittered(s, t, ws):
         if denom <= 0.0:
             continue
         scale = sw[j] / denom
-        if not math.isfinite(scale):
+        if not vm.isfinite(scale):
             return False
         l = head
         while l != -1:

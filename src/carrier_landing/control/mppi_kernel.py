@@ -40,6 +40,7 @@ import numpy as np
 from numba import njit, prange
 from numba.extending import register_jitable
 
+from carrier_landing import vecmath as vm
 from carrier_landing.control.capf_types import INPUTS_HARD
 from carrier_landing.control.problem import project_control, state_margins
 from carrier_landing.control.rollout import rollout_sequence
@@ -195,14 +196,14 @@ def importance_weights(costs, temperature, weights):
     """
     rho = np.inf
     for k in range(costs.shape[0]):
-        if math.isfinite(costs[k]) and costs[k] < rho:
+        if vm.isfinite(costs[k]) and costs[k] < rho:
             rho = costs[k]
     if rho == np.inf:
         weights[:] = 0.0
         return 0.0, np.inf
     eta = 0.0
     for k in range(costs.shape[0]):
-        w = math.exp(-(costs[k] - rho) / temperature) if math.isfinite(costs[k]) else 0.0
+        w = math.exp(-(costs[k] - rho) / temperature) if vm.isfinite(costs[k]) else 0.0
         weights[k] = w
         eta += w
     sum_sq = 0.0
