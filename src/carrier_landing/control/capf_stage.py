@@ -283,10 +283,9 @@ def _cost_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, 
     With ``paired_state_barrier`` (the default), in SIMD passes over the lanes: the cost and
     the larger margin of each pair (:func:`_cost_pair_lanes`); then each pair's barrier
     term, skipped where it vanishes for every particle of the range (its ``phi^2`` would be
-    exactly 0 for each: the same bits as the passes without the skip, and round-off from
-    the one-pass form); then the soft input limits' terms.
-    In the approach only the speed pair usually counts (docs/performance.md). Otherwise in
-    one pass over :func:`~carrier_landing.control.rollout.stage_cost_penalty`.
+    exactly 0 for each: the bits of the passes without the skip, round-off from the one-pass
+    form); then the soft input limits' terms. In the approach only the speed pair usually
+    counts (docs/performance.md). Otherwise in one pass over ``stage_cost_penalty``.
     """
     if not s.paired_state_barrier:
         _cost_penalty_lanes(s, problem, aircraft, lanes, start, stop, deck_heave_m, wind_x, wind_h)
