@@ -21,11 +21,13 @@ from carrier_landing.control.interface import Controller, check_controller
 @pytest.mark.parametrize("improved", [True, False])
 def test_serial_and_parallel_forward_stages_give_the_same_numbers(improved, vectorised):
     """The forward stage on one core and on all (moves per step, jitter and resampling, so
-    that every branch is taken). The particle-by-particle path runs one compiled body on
-    both, so every array of the workspace and every diagnostic agree to the last bit. The
-    vectorised path's serial loop and parallel chunks are compiled into different callers
-    (and cached separately), where fast-math may fuse a multiply-add differently: there
-    they agree to round-off (1e-12), the integer arrays exactly."""
+    that every branch is taken): the integer arrays agree exactly, the others to round-off
+    (1e-12). The vectorised path's serial loop and parallel chunks are compiled into
+    different callers (and cached separately), where fast-math may fuse a multiply-add
+    differently. The particle-by-particle path runs one compiled body on both
+    (``vecmath.compiled_apart``), whose copy LLVM still optimises in each caller's module:
+    on an AVX-512 CPU the two came out bit for bit the same, on an AVX2 one (AMD Zen 3)
+    the traditional method's soft-input penalty differed by 1 ulp."""
     kwargs = dict(
         smoother="ffbsm", threshold=0.8, seed=12, horizon=6, control_horizon=3,
         jitter=(0.01, 0.01, 0.02, 0.02, 1e-4, 1e-3), improved=improved,
@@ -40,17 +42,13 @@ def test_serial_and_parallel_forward_stages_give_the_same_numbers(improved, vect
     up, info_p = parallel.step(observation)
     assert info_s["num_resamples"] > 0 and info_s["fallback"] == 0.0
     info_s.pop("solve_time_s"), info_p.pop("solve_time_s")
-    if not vectorised:
-        np.testing.assert_array_equal(us, up)
-        assert info_s == info_p
-    else:
-        np.testing.assert_allclose(us, up, rtol=0, atol=1e-12)
-        assert info_s == pytest.approx(info_p, rel=1e-9, abs=1e-12)
+    np.testing.assert_allclose(us, up, rtol=0, atol=1e-12)
+    assert info_s == pytest.approx(info_p, rel=1e-9, abs=1e-12)
     for name, array in serial.workspace._asdict().items():
         other = getattr(parallel.workspace, name)
         if name == "lanes":  # the SIMD padding columns copy a chunk's first particle
             array, other = array[:, :150], other[:, :150]
-        if vectorised and array.dtype.kind == "f":
+        if array.dtype.kind == "f":
             np.testing.assert_allclose(array, other, rtol=1e-12, atol=1e-12, err_msg=name)
         else:
             np.testing.assert_array_equal(array, other, err_msg=name)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from decimal import Decimal, getcontext
 
 import numpy as np
 import pytest
@@ -95,18 +96,43 @@ def test_trim_rejects_bad_input(speed, gamma):
         trim(paper_params(), speed, gamma)
 
 
-def test_stall_blend_equals_beard_mclain_form():
-    p = paper_params()
-    m, a0 = p.stall_sharpness, p.stall_alpha_rad
-    for alpha in np.linspace(-0.8, 0.8, 33):
-        e1 = math.exp(-m * (alpha - a0))
-        e2 = math.exp(m * (alpha + a0))
-        original = (1 + e1 + e2) / ((1 + e1) * (1 + e2))
-        assert stall_blend(alpha, p) == pytest.approx(original, rel=1e-12, abs=1e-15)
-    # Far outside the table the stable form stays finite where the original overflows.
-    with np.errstate(over="ignore", divide="ignore"):
-        assert stall_blend(-30.0, p) == pytest.approx(1.0)
-        assert np.isfinite(stall_blend(30.0, p))
+def _beard_mclain_blend(alpha: float, m: float, a0: float) -> float:
+    """Beard & McLain's sigma(alpha) in their own form, evaluated in 50-digit decimals
+    (no overflow, no cancellation at double precision)."""
+    getcontext().prec = 50
+    a, m, a0 = Decimal(alpha), Decimal(m), Decimal(a0)
+    e1 = (-m * (a - a0)).exp()
+    e2 = (m * (a + a0)).exp()
+    return float((1 + e1 + e2) / ((1 + e1) * (1 + e2)))
+
+
+@njit(cache=True)
+def _stall_blend_compiled(alphas, params):
+    out = np.empty_like(alphas)
+    for i in range(alphas.size):
+        out[i] = stall_blend(alphas[i], params)
+    return out
+
+
+@pytest.mark.parametrize("sharpness", [50.0, 8.0, 300.0])
+def test_stall_blend_equals_beard_mclain_form(sharpness):
+    """The one-exponential form against the original in decimals over every angle of
+    attack (atan2's range, close around both stall angles, and beyond), in Python and
+    compiled. Both forms compute ``1 - ratio``: the ratio's four roundings and the
+    subtraction's give at most 5 half-ulps of 1 (5.5e-16, the expected value's own rounding
+    included), an absolute bound, since near sigma = 0 the relative error is not small."""
+    p = paper_params()._replace(stall_sharpness=sharpness)
+    a0 = p.stall_alpha_rad
+    alphas = np.concatenate(
+        [np.linspace(-math.pi, math.pi, 2001), np.linspace(a0 - 0.03, a0 + 0.03, 601),
+         np.linspace(-a0 - 0.03, -a0 + 0.03, 601), [-30.0, 0.0, 30.0]]
+    )  # fmt: skip
+    expected = np.array([_beard_mclain_blend(a, sharpness, p.stall_alpha_rad) for a in alphas])
+    with np.errstate(over="ignore"):
+        python = np.array([stall_blend(a, p) for a in alphas])
+    np.testing.assert_allclose(python, expected, rtol=0.0, atol=5.5e-16)
+    np.testing.assert_allclose(_stall_blend_compiled(alphas, p), expected, rtol=0.0, atol=5.5e-16)
+    assert stall_blend(30.0, p) == 1.0 and stall_blend(-30.0, p) == 1.0
 
 
 def test_wind_enters_through_air_relative_velocity():

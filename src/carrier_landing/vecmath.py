@@ -102,10 +102,11 @@ def wide_vectors(typingctx):
 @intrinsic
 def compiled_apart(typingctx):
     """Keep the compiled function that calls this out of its callers: LLVM's ``noinline``
-    attribute (generates no code). Each caller then runs the same machine code of it,
-    where an inlined copy could be optimised differently in each caller under fast-math
-    (the CAPF's particle-by-particle stage on one core and on all: the same bits,
-    ``tests/test_capf_controller.py``)."""
+    attribute (generates no code). Each caller then calls a copy of it of its own rather
+    than inlining it, so it is optimised as one function, not into each caller under
+    fast-math. LLVM still optimises the copy linked into each caller's module: the CAPF's
+    particle-by-particle stage on one core and on all gave the same bits on an AVX-512
+    CPU, and 1 ulp apart in one term on an AVX2 one (``tests/test_capf_controller.py``)."""
 
     def codegen(context, builder, signature, args):
         # Numba compiles a function called from a force-inlined one force-inlined as well
@@ -117,10 +118,20 @@ def compiled_apart(typingctx):
     return types.none(), codegen
 
 
+# 1.5 * 2^52: adding it to an integral float |k| < 2^51 puts k in the low bits of the
+# sum's mantissa, so k as an integer is the difference of the two bit patterns. A
+# float-to-int64 conversion has no vector instruction before AVX-512 (LLVM then converts
+# lane by lane: exp 3.0 against 2.0 ns on AVX2); the addition and the integer arithmetic
+# on the bits do.
+_ROUNDING_BIAS = 6755399441055744.0
+_ROUNDING_BIAS_BITS = int(np.float64(_ROUNDING_BIAS).view(np.int64))
+
+
 @_kernel
 def _pow2(k):
     """``2.0 ** k`` for an integral float ``-1022 <= k <= 1023`` built from its bits."""
-    return _float_from_bits((np.int64(k) + 1023) << 52)
+    integer = float_bits(k + _ROUNDING_BIAS) - _ROUNDING_BIAS_BITS
+    return _float_from_bits((integer + 1023) << 52)
 
 
 # --- constants ------------------------------------------------------------------------

@@ -83,6 +83,11 @@ def air_data(state, wind_x, wind_h):
     return airspeed, alpha, u_rel, w_rel
 
 
+# The stall blend's exponent is kept at or below this: e^300 squared stays finite, and
+# there the blend is 1 to the last bit either way.
+_STALL_EXPONENT_MAX = 300.0
+
+
 @register_jitable(inline="always")
 def stall_blend(alpha, params):
     """Beard & McLain's blending function sigma(alpha) between linear and flat-plate lift.
@@ -90,18 +95,28 @@ def stall_blend(alpha, params):
     Beard & McLain write ``(1 + e^{-M(a-a0)} + e^{M(a+a0)}) / ((1 + e^{-M(a-a0)})(1 +
     e^{M(a+a0)}))``. With ``e1, e2`` its two exponentials, ``(1 + e1)(1 + e2) - e1 e2 = 1 +
     e1 + e2``, so it equals ``1 - 1 / ((1 + A)(1 + B))`` with ``A = 1/e1 = e^{M(a-a0)}`` and
-    ``B = 1/e2 = e^{-M(a+a0)}``, the form used here: one division and two exponentials,
-    where the form before it, ``1 - (1 - p)(1 - n)`` with logistic ``p``, ``n``, took three
-    divisions and one (in the CAPF's SIMD passes a division costs more than an exponential:
-    the RK4 pass ~7 % faster, ``docs/performance.md``). No ``inf/inf`` when an exponential
-    overflows: ``A`` or ``B`` infinite gives ``sigma = 1``, the flat plate, the original's
-    limit.
+    ``B = 1/e2 = e^{-M(a+a0)}``. Their product ``A B = C = e^{-2 M a0}`` does not depend on
+    alpha, and the function is even (alpha -> -alpha swaps A and B). With ``E = A`` for
+    ``alpha >= 0`` and ``E = B`` below, ``E = e^{M(|a| - a0)}``, ``(1 + A)(1 + B) = (1 +
+    E)(E + C) / E`` and
+
+        sigma = 1 - E / ((1 + E)(E + C)),
+
+    the form used here: one exponential of alpha (``C`` is a constant of the parameters)
+    and one division. The form before it took two exponentials (in the CAPF's SIMD passes
+    each exponential and division counts, ``docs/performance.md``). Every term is
+    positive, so nothing cancels but the final ``1 -``, as in the original; near
+    ``|alpha| = a0`` the exponent is small, so ``E`` is as accurate there as the original's
+    ``B`` (using ``A`` on both sides would put the rounding of ``2 M a0`` into it: 7 times
+    the error). The exponent is kept at or below 300 (``E`` finite, ``sigma = 1`` to the
+    last bit beyond it, the flat plate); ``C`` must not underflow, which holds for ``M a0
+    < 354`` (Table 2's airframe: 23.5).
     """
     m = params.stall_sharpness
     a0 = params.stall_alpha_rad
-    above = vm.exp(m * (alpha - a0))
-    below = vm.exp(-m * (alpha + a0))
-    return 1.0 - 1.0 / ((1.0 + above) * (1.0 + below))
+    e = vm.exp(np.minimum(m * (abs(alpha) - a0), _STALL_EXPONENT_MAX))
+    product = vm.exp(-2.0 * m * a0)
+    return 1.0 - e / ((1.0 + e) * (e + product))
 
 
 @register_jitable(inline="always")

@@ -209,9 +209,9 @@ def _particle_body(s, problem, aircraft, inputs, ws, t, j, scales):
     _record_steps(ws, t, scales, j, j + 1)
 
 
-# One compiled body for the serial and the parallel loop (same bits: compiled_apart keeps
-# it a function of its own, which Numba would otherwise force-inline into the kernel along
-# with forward_stage, rounding it differently there under fast-math). Not inline="always":
+# One compiled body for the serial and the parallel loop (compiled_apart keeps it a
+# function of its own, which Numba would otherwise force-inline into the kernel along with
+# forward_stage, rounding it differently there under fast-math). Not inline="always":
 # in the prange loop Numba 0.68 then gave wrong answers (tests/test_capf.py posterior mean,
 # N = 20 000, off by 7 se).
 _propagate_particle_call = njit(error_model="numpy", fastmath=FASTMATH)(_particle_body)
