@@ -10,7 +10,10 @@ direct rollouts.
 
 from __future__ import annotations
 
+import os
 import re
+import subprocess
+import sys
 
 import llvmlite.binding as ll
 import numpy as np
@@ -95,9 +98,10 @@ def test_vectorised_stage_equals_the_particle_loop(name):
 
 
 def test_parallel_vectorised_chunks_equal_the_serial_particle_loop():
-    """N = 300 on all cores in SIMD chunks (the last one partial) against the serial loop;
-    the last chunk's padding copies its own first particle (256), so the chunked path ran."""
-    case = dict(n=300, smoother="genealogy", threshold=0.5, jitter=(0.02,) * 4 + (5e-4,) * 2)
+    """N = 298 on all cores in SIMD chunks (the last one partial) against the serial loop;
+    the last chunk's padding (2 columns with blocks of 4, 6 with blocks of 8) copies its own
+    first particle (256), so the chunked path ran."""
+    case = dict(n=298, smoother="genealogy", threshold=0.5, jitter=(0.02,) * 4 + (5e-4,) * 2)
     vector, scalar = _pair(case, parallel=True)
     assert vector.settings.parallel
     assert _CHUNK % LANE_BLOCK == 0  # a chunk's padding never reaches the next chunk
@@ -108,13 +112,29 @@ def test_parallel_vectorised_chunks_equal_the_serial_particle_loop():
         np.testing.assert_allclose(x_v, x_s, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(w_v, w_s, rtol=1e-9, atol=1e-12)
     lanes = vector.workspace.lanes
-    assert lanes.shape[1] == 304
-    np.testing.assert_array_equal(lanes[:, 300:], np.repeat(lanes[:, 256:257], 4, axis=1))
+    padding = lanes.shape[1] - 298
+    assert lanes.shape[1] % LANE_BLOCK == 0 and 0 < padding < LANE_BLOCK
+    np.testing.assert_array_equal(lanes[:, 298:], np.repeat(lanes[:, 256:257], padding, axis=1))
     assert not np.array_equal(lanes[:6, 256], lanes[:6, 0])
 
 
+def test_lane_block_is_the_simd_width_numba_compiles_for():
+    """8 doubles where Numba's target has AVX-512, 4 otherwise (NUMBA_CPU_FEATURES when set,
+    the host's features when not), in a fresh interpreter each."""
+    script = "from carrier_landing.control.capf_types import LANE_BLOCK; print(LANE_BLOCK)"
+    host = ll.get_host_cpu_features().get("avx512f", False)
+    cases = [(None, 8 if host else 4), ("+avx2,+fma", 4), ("+avx2,+avx512f,+avx512dq", 8)]
+    for features, expected in cases:
+        env = {k: v for k, v in os.environ.items() if k != "NUMBA_CPU_FEATURES"}
+        if features is not None:
+            env["NUMBA_CPU_FEATURES"] = features
+        out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                             text=True, check=True).stdout  # fmt: skip
+        assert int(out) == expected, features
+
+
 def test_padding_columns_do_not_leak_into_the_particles():
-    """N = 13 fills two SIMD blocks of 8: the three padding columns carry copies of
+    """N = 13 fills 16 columns (blocks of 4 or 8): the three padding columns carry copies of
     particle 0 through the stage, and the states recorded are the 13 real columns (no
     resampling and a move per particle, so that every column differs)."""
     vector, _ = _pair(dict(n=13, threshold=0.0))

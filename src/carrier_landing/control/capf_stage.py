@@ -39,7 +39,6 @@ from carrier_landing.aircraft.integrate import rk4_tuple
 from carrier_landing.control.capf_types import (
     INPUTS_HARD,
     INPUTS_SOFT,
-    LANE_BLOCK,
     NUM_MARGIN_PAIRS,
     PRIOR_INCREMENTAL,
     whole_lane_blocks,
@@ -388,7 +387,7 @@ _forward_stage_vector_call = njit(error_model="numpy", fastmath=FASTMATH)(_forwa
 
 
 # Particles per task of the parallel vectorised stage: whole SIMD blocks, few tasks.
-_CHUNK = 8 * LANE_BLOCK
+_CHUNK = 64
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)
