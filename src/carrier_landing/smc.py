@@ -31,7 +31,7 @@ def normalize_log_weights(log_weights, out):
     total = 0.0
     for i in range(n):
         v = log_weights[i]
-        e = math.exp(v - top) if vm.isfinite(v) else 0.0
+        e = vm.exp(v - top) if vm.isfinite(v) else 0.0
         out[i] = e
         total += e
     for i in range(n):
