@@ -274,8 +274,13 @@ def _sincos_kernel(x):
     s = s if r != 0.0 else r  # sin(-0) = -0
     c = 1.0 - 0.5 * z + z * z * _COS_POLY(z)
     q = k - 4.0 * np.floor(k * 0.25)
-    sin_x = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
-    cos_x = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
+    # Odd quadrants swap sin and cos; sin is negative in quadrants 2 and 3, cos in 1 and 2
+    # (four selects, where choosing each among four values took six).
+    swap = q == 1.0 or q == 3.0
+    first = c if swap else s
+    second = s if swap else c
+    sin_x = -first if q >= 2.0 else first
+    cos_x = -second if (q == 1.0 or q == 2.0) else second
     return sin_x, cos_x
 
 
