@@ -38,7 +38,7 @@ from carrier_landing.control.capf_stage import (
     _record_steps,
     _rk4_lanes,
 )
-from carrier_landing.control.capf_types import LANE_BLOCK, CapfInputs
+from carrier_landing.control.capf_types import LANE_BLOCK, CapfInputs, simd_doubles
 from carrier_landing.control.rollout import barrier_sum
 
 CASES = {
@@ -118,19 +118,42 @@ def test_parallel_vectorised_chunks_equal_the_serial_particle_loop():
     assert not np.array_equal(lanes[:6, 256], lanes[:6, 0])
 
 
+def test_simd_width_from_llvm_feature_strings():
+    """The host's own feature map with AVX-512 switched on and off, flattened as Numba
+    passes it to LLVM (``+avx512f`` or ``-avx512f`` among every other feature)."""
+    features = ll.get_host_cpu_features()
+    for avx512, expected in ((True, 8), (False, 4)):
+        features["avx512f"] = avx512
+        assert simd_doubles(features.flatten()) == expected
+    assert simd_doubles("+avx2,-avx512f,+fma") == 4
+    assert simd_doubles("+avx512f") == 8 and simd_doubles("") == 4
+
+
 def test_lane_block_is_the_simd_width_numba_compiles_for():
-    """8 doubles where Numba's target has AVX-512, 4 otherwise (NUMBA_CPU_FEATURES when set,
-    the host's features when not), in a fresh interpreter each."""
-    script = "from carrier_landing.control.capf_types import LANE_BLOCK; print(LANE_BLOCK)"
+    """In a fresh interpreter each: the host's features by default (the sign of avx512f as
+    LLVM reports it), ``NUMBA_CPU_FEATURES`` when set, and 4 under ``NUMBA_ENABLE_AVX=0``."""
+    script = (
+        "from carrier_landing.control.capf_types import LANE_BLOCK, target_features; "
+        "print(LANE_BLOCK, target_features())"
+    )
     host = ll.get_host_cpu_features().get("avx512f", False)
-    cases = [(None, 8 if host else 4), ("+avx2,+fma", 4), ("+avx2,+avx512f,+avx512dq", 8)]
-    for features, expected in cases:
-        env = {k: v for k, v in os.environ.items() if k != "NUMBA_CPU_FEATURES"}
-        if features is not None:
-            env["NUMBA_CPU_FEATURES"] = features
-        out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
-                             text=True, check=True).stdout  # fmt: skip
-        assert int(out) == expected, features
+    cases = [
+        ({}, 8 if host else 4),
+        ({"NUMBA_CPU_FEATURES": "+avx2,+fma"}, 4),
+        ({"NUMBA_CPU_FEATURES": "+avx2,-avx512f"}, 4),
+        ({"NUMBA_CPU_FEATURES": "+avx2,+avx512f,+avx512dq"}, 8),
+        ({"NUMBA_ENABLE_AVX": "0"}, 4),
+    ]
+    base = {
+        k: v for k, v in os.environ.items() if k not in ("NUMBA_CPU_FEATURES", "NUMBA_ENABLE_AVX")
+    }
+    for extra, expected in cases:
+        out = subprocess.run([sys.executable, "-c", script], env={**base, **extra},
+                             capture_output=True, text=True, check=True).stdout.split()  # fmt: skip
+        assert int(out[0]) == expected, extra
+        if not extra:  # the host's whole feature string, not a stand-in
+            assert ("+avx512f" if host else "-avx512f") in out[1].split(",")
+            assert len(out[1].split(",")) > 20
 
 
 def test_padding_columns_do_not_leak_into_the_particles():

@@ -120,3 +120,39 @@ def test_building_blocks_compile_inside_kernels():
         softplus_barrier(0.05, 10.0, 10.0),
     )
     np.testing.assert_allclose(got, expected, rtol=1e-14)
+
+
+@njit(cache=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
+def _normalised_in_a_kernel(lw):
+    """The CAPF kernel's use: compiled under its fast-math flags (capf_stage.FASTMATH)."""
+    out = np.full(lw.shape[0], -1.0)
+    return normalize_log_weights(lw, out), out
+
+
+def test_compiled_weights_are_a_softmax_to_a_few_ulp_over_a_wide_spread():
+    """Compiled (where the exponentials are ``vecmath.exp``), under the CAPF's fast-math
+    flags: the weights against a softmax in 50-digit decimals, for log-weights spread over
+    700 nats (weights from 1 down to subnormal) with +inf, -inf and NaN among them (no
+    weight for those: an infinite log-weight is not a weight). Each weight has one
+    exponential (1 ulp, 2.2e-16), the sum (dominated by the largest term, 1: two
+    half-ulps) and a division (half an ulp): rtol 6e-16 where the weight is normal (the
+    code's worst here: 2.1e-16)."""
+    from decimal import Decimal, getcontext
+
+    getcontext().prec = 50
+    rng = np.random.default_rng(8)
+    lw = np.concatenate([[0.0], -rng.uniform(0.0, 700.0, 60), rng.normal(0.0, 1.0, 3)])
+    lw = np.concatenate([lw, [np.inf, -np.inf, np.nan]])
+    finite = lw[np.isfinite(lw)]
+    # The shifts as the kernel forms them, in double (exp's condition number is |x|: the
+    # shift's own rounding would otherwise count, 2e-14 relative at x = -200).
+    top = float(finite.max())
+    terms = [Decimal(float(v - top)).exp() for v in finite]
+    total = sum(terms)
+    expected = np.zeros(lw.size)
+    expected[np.isfinite(lw)] = [float(t / total) for t in terms]
+    lse, out = _normalised_in_a_kernel(lw)
+    assert np.all(out[~np.isfinite(lw)] == 0.0)
+    normal = expected > 1e-300
+    np.testing.assert_allclose(out[normal], expected[normal], rtol=6e-16)
+    assert lse == pytest.approx(top + float(total.ln()), rel=1e-15)

@@ -275,7 +275,7 @@ def _sincos_kernel(x):
     c = 1.0 - 0.5 * z + z * z * _COS_POLY(z)
     q = k - 4.0 * np.floor(k * 0.25)
     # Odd quadrants swap sin and cos; sin is negative in quadrants 2 and 3, cos in 1 and 2
-    # (four selects, where choosing each among four values took six).
+    # (four selects in all, where choosing each result among four values took three each).
     swap = q == 1.0 or q == 3.0
     first = c if swap else s
     second = s if swap else c

@@ -107,10 +107,10 @@ def stall_blend(alpha, params):
     each exponential and division counts, ``docs/performance.md``). Every term is
     positive, so nothing cancels but the final ``1 -``, as in the original; near
     ``|alpha| = a0`` the exponent is small, so ``E`` is as accurate there as the original's
-    ``B`` (using ``A`` on both sides would put the rounding of ``2 M a0`` into it: 7 times
-    the error). The exponent is kept at or below 300 (``E`` finite, ``sigma = 1`` to the
-    last bit beyond it, the flat plate); ``C`` must not underflow, which holds for ``M a0
-    < 354`` (Table 2's airframe: 23.5).
+    ``B`` (using ``A`` on both sides would put the rounding of ``2 M a0`` into it: 2.2e-15
+    off at M = 50, ten times this form's error). The exponent is kept at or below 300
+    (``E`` finite, ``sigma = 1`` to the last bit beyond it, the flat plate); ``C`` must not
+    underflow, which holds for ``M a0 < 354`` (Table 2's airframe: 23.5).
     """
     m = params.stall_sharpness
     a0 = params.stall_alpha_rad

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import llvmlite.binding as llvm
 import numpy as np
 from numba.core import config
+from numba.core.codegen import get_host_cpu_features as numba_host_features
 from numba.extending import register_jitable
 
 from carrier_landing.control.problem import STATE_MARGIN_NAMES
@@ -32,21 +32,25 @@ INPUTS_SOFT = 0  # input limits through the barrier, like the state constraints
 INPUTS_HARD = 1  # every move projected onto the box-and-increment set (Eq. 36)
 
 
-def _simd_doubles() -> int:
-    """Doubles per SIMD register of the CPU the kernels are compiled for: 8 with AVX-512,
-    else 4 (AVX2; on a CPU with narrower vectors, whole blocks of 4 still cost nothing but
-    the padding). Read from Numba's target features (``NUMBA_CPU_FEATURES``) if set, else
-    the host's, as Numba compiles and keys its cache."""
-    features = config.CPU_FEATURES
-    if features is not None:
-        return 8 if "+avx512f" in features.split(",") else 4
-    return 8 if llvm.get_host_cpu_features().get("avx512f", False) else 4
+def target_features() -> str:
+    """The CPU features Numba compiles for, as it reads them (and keys its cache on):
+    ``NUMBA_CPU_FEATURES`` if set, else the host's (with ``NUMBA_ENABLE_AVX=0`` clearing
+    every AVX feature), as LLVM's ``+name,-name,...`` string."""
+    if config.CPU_FEATURES is not None:
+        return config.CPU_FEATURES
+    return numba_host_features()
+
+
+def simd_doubles(features: str) -> int:
+    """Doubles per SIMD register for a feature string: 8 with ``+avx512f``, else 4 (AVX2;
+    on a CPU with narrower vectors, whole blocks of 4 cost nothing but the padding)."""
+    return 8 if "+avx512f" in features.split(",") else 4
 
 
 # Columns of the vectorised stage's ``lanes`` come in blocks of this many, the SIMD width:
-# a block more costs a SIMD iteration of every pass (8 on an AVX2 CPU, where N = 50 then
-# takes 56 columns instead of 52, made the kernel ~5 % slower, docs/performance.md).
-LANE_BLOCK = _simd_doubles()
+# on an AVX2 CPU, blocks of 8 (N = 50 in 56 columns instead of 52, 7 % more work in every
+# pass) made the step ~3-4 % slower (docs/performance.md).
+LANE_BLOCK = simd_doubles(target_features())
 # Pairs of opposite state margins (u, w, alpha, theta, q: an upper and a lower limit each)
 # and the rows of the vectorised stage's ``lanes``: 12 for the stage, one per pair.
 NUM_MARGIN_PAIRS = len(STATE_MARGIN_NAMES) // 2
