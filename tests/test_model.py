@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from decimal import Decimal, getcontext
+from decimal import Decimal, localcontext
 
 import numpy as np
 import pytest
@@ -99,11 +99,11 @@ def test_trim_rejects_bad_input(speed, gamma):
 def _beard_mclain_blend(alpha: float, m: float, a0: float) -> float:
     """Beard & McLain's sigma(alpha) in their own form, evaluated in 50-digit decimals
     (no overflow, no cancellation at double precision)."""
-    getcontext().prec = 50
-    a, m, a0 = Decimal(alpha), Decimal(m), Decimal(a0)
-    e1 = (-m * (a - a0)).exp()
-    e2 = (m * (a + a0)).exp()
-    return float((1 + e1 + e2) / ((1 + e1) * (1 + e2)))
+    with localcontext(prec=50):
+        a, m, a0 = Decimal(alpha), Decimal(m), Decimal(a0)
+        e1 = (-m * (a - a0)).exp()
+        e2 = (m * (a + a0)).exp()
+        return float((1 + e1 + e2) / ((1 + e1) * (1 + e2)))
 
 
 @njit(cache=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from decimal import Decimal, localcontext
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
 
+from carrier_landing.control.capf_stage import FASTMATH
 from carrier_landing.smc import (
     effective_sample_size,
     multinomial_resample_array,
@@ -122,9 +124,9 @@ def test_building_blocks_compile_inside_kernels():
     np.testing.assert_allclose(got, expected, rtol=1e-14)
 
 
-@njit(cache=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
+@njit(cache=True, fastmath=FASTMATH)
 def _normalised_in_a_kernel(lw):
-    """The CAPF kernel's use: compiled under its fast-math flags (capf_stage.FASTMATH)."""
+    """The CAPF kernel's use: compiled under its fast-math flags."""
     out = np.full(lw.shape[0], -1.0)
     return normalize_log_weights(lw, out), out
 
@@ -137,9 +139,6 @@ def test_compiled_weights_are_a_softmax_to_a_few_ulp_over_a_wide_spread():
     exponential (1 ulp, 2.2e-16), the sum (dominated by the largest term, 1: two
     half-ulps) and a division (half an ulp): rtol 6e-16 where the weight is normal (the
     code's worst here: 2.1e-16)."""
-    from decimal import Decimal, getcontext
-
-    getcontext().prec = 50
     rng = np.random.default_rng(8)
     lw = np.concatenate([[0.0], -rng.uniform(0.0, 700.0, 60), rng.normal(0.0, 1.0, 3)])
     lw = np.concatenate([lw, [np.inf, -np.inf, np.nan]])
@@ -147,12 +146,14 @@ def test_compiled_weights_are_a_softmax_to_a_few_ulp_over_a_wide_spread():
     # The shifts as the kernel forms them, in double (exp's condition number is |x|: the
     # shift's own rounding would otherwise count, 2e-14 relative at x = -200).
     top = float(finite.max())
-    terms = [Decimal(float(v - top)).exp() for v in finite]
-    total = sum(terms)
-    expected = np.zeros(lw.size)
-    expected[np.isfinite(lw)] = [float(t / total) for t in terms]
+    with localcontext(prec=50):
+        terms = [Decimal(float(v - top)).exp() for v in finite]
+        total = sum(terms)
+        expected = np.zeros(lw.size)
+        expected[np.isfinite(lw)] = [float(t / total) for t in terms]
+        log_total = float(total.ln())
     lse, out = _normalised_in_a_kernel(lw)
     assert np.all(out[~np.isfinite(lw)] == 0.0)
     normal = expected > 1e-300
     np.testing.assert_allclose(out[normal], expected[normal], rtol=6e-16)
-    assert lse == pytest.approx(top + float(total.ln()), rel=1e-15)
+    assert lse == pytest.approx(top + log_total, rel=1e-15)

@@ -386,7 +386,8 @@ def _add_input_barrier(s, problem, lanes, start, stop):
 _forward_stage_vector_call = njit(error_model="numpy", fastmath=FASTMATH)(_forward_stage_vector)
 
 
-# Particles per task of the parallel vectorised stage: whole SIMD blocks, few tasks.
+# Particles per task of the parallel vectorised stage: few tasks, whole SIMD blocks of
+# either width (LANE_BLOCK 4 or 8).
 _CHUNK = 64
 
 
