@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
 import pytest
 from scipy.linalg import solve_discrete_are
 
-from carrier_landing.environment.deck import DeckHeaveModel, simulate_deck
+from carrier_landing.environment.deck import DeckHeaveModel, LinearDeckModel, simulate_deck
 from carrier_landing.guidance.predictors import (
     AutoregressiveDeckPredictor,
     KalmanDeckPredictor,
@@ -306,3 +307,97 @@ def test_particle_filter_mean_is_the_weighted_particle_average():
     a_d, _ = DeckHeaveModel(wave_height_m=3.0).discretize(DT)
     heave = [(np.linalg.matrix_power(a_d, j) @ expected)[0] for j in range(6)]
     np.testing.assert_allclose(pf.predict(5), heave, rtol=1e-12, atol=1e-14)
+
+
+def _oscillators(order):
+    """A stable linear heave model of ``order`` states (coupled damped oscillators, one
+    real pole when the order is odd), driven by one white noise."""
+    a = np.zeros((order, order))
+    for i in range(0, order - 1, 2):
+        w = 0.6 + 0.3 * i
+        a[i, i + 1] = 1.0
+        a[i + 1, i], a[i + 1, i + 1] = -(w**2), -0.1 * w
+        if i:
+            a[i - 1, i] = 0.2  # the first oscillator driven by the next
+    if order % 2:
+        a[-1, -1] = -0.5
+        a[-2, -1] = 0.3
+    b = np.zeros((order, 1))
+    b[-1, 0] = 0.4
+    return LinearDeckModel(a, b)
+
+
+def _reference_update(particles, weights, a_d, l_d, noise, z, obs_var, uniform):
+    """One bootstrap-filter step written independently in NumPy: propagate, multiply the
+    weights by the Gaussian likelihood of the heave (a weight below 1e-300 counted as
+    1e-300), normalise, and resample systematically when ESS < N/2."""
+    n = particles.shape[0]
+    moved = particles @ a_d.T + noise @ l_d.T
+    log_w = np.log(np.maximum(weights, 1e-300)) - 0.5 * (z - moved[:, 0]) ** 2 / obs_var
+    w = np.exp(log_w - log_w.max())
+    w /= w.sum()
+    if 1.0 / np.sum(w**2) < 0.5 * n:
+        positions = (uniform + np.arange(n)) / n
+        ancestors = np.minimum(np.searchsorted(np.cumsum(w), positions, side="right"), n - 1)
+        return moved[ancestors], np.full(n, 1.0 / n), True
+    return moved, w, False
+
+
+@pytest.mark.parametrize("order", [2, 3, 4])
+def test_particle_filter_update_is_the_bootstrap_step_written_in_numpy(order):
+    """Twenty updates of the compiled filter (the 2-state model's written-out propagation,
+    or the any-order one) against the same step in NumPy from the same state and the same
+    draws (a copy of the stream): particles, weights and log-weights to round-off, through
+    steps that resample and steps that do not, with observations near and far."""
+    model = DeckHeaveModel(wave_height_m=3.0) if order == 2 else _oscillators(order)
+    pf = ParticleDeckPredictor(model, DT, 0.05, 300, np.random.default_rng(order))
+    a_d, l_d = model.discretize(DT)
+    observations = 0.4 * np.sin(0.3 * np.arange(20)) + np.where(np.arange(20) % 7 == 3, 0.5, 0.0)
+    resampled = []
+    for z in observations:
+        twin = copy.deepcopy(pf.rng)
+        noise = twin.standard_normal(pf.particles.shape)
+        uniform = twin.random()
+        expected = _reference_update(pf.particles, pf.weights, a_d, l_d, noise, z,
+                                     pf.obs_var, uniform)  # fmt: skip
+        pf.update(float(z))
+        np.testing.assert_allclose(pf.particles, expected[0], rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(pf.weights, expected[1], rtol=1e-11, atol=1e-300)
+        np.testing.assert_allclose(np.exp(pf.log_weights), pf.weights, rtol=1e-13, atol=0)
+        resampled.append(expected[2])
+    assert any(resampled) and not all(resampled)
+
+
+def test_particle_filter_weight_floor_lets_a_far_particle_come_back():
+    """A particle whose weight fell far below 1e-300 keeps a weight of 1e-300 (the floor).
+    When the next observation sits on it and 691.5 nats from the others (equally weighted,
+    together 1), it takes the weight ``w = 1e-300 / (1e-300 + e^{-691.5})`` = 0.6725, and
+    systematic resampling gives it ``floor(N w)`` or ``ceil(N w)`` of the N places (33 or
+    34 of 50); without the floor it would get none."""
+    model = DeckHeaveModel(wave_height_m=1.0)
+    n, far = 50, -691.5
+    pf = ParticleDeckPredictor(model, DT, math.sqrt(-50.0 / far), n, np.random.default_rng(6))
+    pf.particles[:] = 0.0
+    pf.particles[0, 0] = 10.0
+    pf.l_d[:] = 0.0  # no process noise, A_d held: the heave stays where it is set
+    pf.a_d[:] = np.eye(2)
+    pf.log_weights[:] = math.log(1.0 / (n - 1))
+    pf.log_weights[0] = -2000.0  # far below the floor
+    pf.weights[:] = np.exp(pf.log_weights)
+    pf.update(10.0)  # the others are 10 m off: log-likelihood -691.5 against 0
+    w = 1e-300 / (1e-300 + math.exp(far))
+    copies = int(np.sum(pf.particles[:, 0] == 10.0))
+    assert copies in (math.floor(n * w), math.ceil(n * w)), (copies, n * w)
+
+
+def test_particle_filter_without_a_finite_likelihood_weights_the_particles_equally():
+    """A NaN observation leaves no weight finite: the particles are kept (propagated) and
+    weighted equally, never NaN."""
+    pf = ParticleDeckPredictor(DeckHeaveModel(wave_height_m=1.0), DT, 0.05, 40,
+                               np.random.default_rng(8))  # fmt: skip
+    for z in (0.1, 0.2):
+        pf.update(z)
+    pf.update(math.nan)
+    np.testing.assert_array_equal(pf.weights, np.full(40, 1 / 40))
+    np.testing.assert_allclose(pf.log_weights, np.full(40, -math.log(40)), rtol=1e-15)
+    assert np.all(np.isfinite(pf.particles))

@@ -45,6 +45,10 @@ from numba.extending import intrinsic, overload, register_jitable
 # the loop, which stops the vectoriser) and LLVM ``alwaysinline`` into the caller. Such a
 # helper inherits the caller's fast-math flags.
 INLINE_OPTIONS = {"error_model": "numpy", "forceinline": True}
+# The particle kernels' fast-math flags (the CAPF's stages, the deck particle filter):
+# LLVM fast-math without ``nnan`` / ``ninf``, so that the ``isfinite`` checks and the
+# fallbacks still work.
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 # The functions of this module: the same, and IEEE arithmetic whatever the caller's flags
 # (fast-math's reassociation would undo the compensated reductions: sin(1e5) off by 3e4
 # ulp, exp(709.5) = inf), except fused multiply-adds: they keep the reductions exact and

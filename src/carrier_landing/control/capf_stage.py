@@ -54,11 +54,7 @@ from carrier_landing.control.rollout import (
     stage_transition,
     written_out,
 )
-from carrier_landing.vecmath import INLINE_OPTIONS, compiled_apart, wide_vectors
-
-# The kernels' fast-math flags: LLVM fast-math without ``nnan`` / ``ninf``, so that the
-# ``isfinite`` checks and the fallback still work.
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+from carrier_landing.vecmath import FASTMATH, INLINE_OPTIONS, compiled_apart, wide_vectors
 
 
 class StageScales(NamedTuple):

@@ -27,7 +27,8 @@ from numba import njit
 
 from carrier_landing.compiled import CompiledCalls, entry_point
 from carrier_landing.environment.deck import DeckHeaveModel, LinearDeckModel
-from carrier_landing.smc import effective_sample_size, systematic_resample
+from carrier_landing.smc import effective_sample_size, normalize_log_weights, systematic_resample
+from carrier_landing.vecmath import FASTMATH
 
 PredictorModel = DeckHeaveModel | LinearDeckModel
 
@@ -89,47 +90,88 @@ class KalmanDeckPredictor(_Predictor):
         return _propagate_mean(self.a_d, self.mean, steps, out)
 
 
-@njit(cache=True, error_model="numpy")
-def _pf_update(particles, weights, a_d, l_d, noise, observation, obs_var, uniform, idx, tmp):
-    """Propagate, weight and (when ESS < N/2) resample the deck particles in place."""
+# A weight below 1e-300 counts as 1e-300 (its logarithm: ``log(1e-300)``), so that a
+# particle far from every observation so far can still come back.
+_LOG_WEIGHT_FLOOR = math.log(1e-300)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _propagate_two(particles, a_d, l_d, noise):
+    """``x <- A_d x + L_d eta`` for every particle of a 2-state model (Eq. 4's step),
+    written out so that the loop vectorises; the sums in index order."""
+    a00, a01, a10, a11 = a_d[0, 0], a_d[0, 1], a_d[1, 0], a_d[1, 1]
+    l00, l01, l10, l11 = l_d[0, 0], l_d[0, 1], l_d[1, 0], l_d[1, 1]
+    for i in range(particles.shape[0]):
+        x0, x1, e0, e1 = particles[i, 0], particles[i, 1], noise[i, 0], noise[i, 1]
+        particles[i, 0] = a00 * x0 + a01 * x1 + l00 * e0 + l01 * e1
+        particles[i, 1] = a10 * x0 + a11 * x1 + l10 * e0 + l11 * e1
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _propagate_columns(particles, a_d, l_d, noise, tmp):
+    """``x <- A_d x + L_d eta`` for every particle of a model of any order, one state
+    component at a time over all particles (the inner loops run over particles and
+    vectorise); the sums in index order, through ``tmp``."""
+    n, dim = particles.shape
+    for r_ in range(dim):
+        a0 = a_d[r_, 0]
+        for i in range(n):
+            tmp[i, r_] = a0 * particles[i, 0]
+        for c in range(1, dim):
+            a = a_d[r_, c]
+            for i in range(n):
+                tmp[i, r_] += a * particles[i, c]
+        for c in range(dim):
+            l_rc = l_d[r_, c]
+            for i in range(n):
+                tmp[i, r_] += l_rc * noise[i, c]
+    particles[:] = tmp
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _pf_update(particles, log_weights, weights, a_d, l_d, noise, observation, obs_var,
+               uniform, idx, tmp):  # fmt: skip
+    """Propagate, weight and (when ESS < N/2) resample the deck particles in place.
+
+    The filter's state is the normalised log-weights (``log_weights``), kept between
+    updates so that no logarithm is taken per particle; ``weights`` are their exponentials
+    (``smc.normalize_log_weights``, vectorised). A likelihood that leaves no weight finite
+    (a NaN observation) leaves the particles equally weighted."""
     n = particles.shape[0]
-    dim = particles.shape[1]
-    state = np.empty(dim)
-    top = -np.inf
-    for i in range(n):
-        # A_d x + L_d eta, summed in index order (the 2-state paper model: as Eq. 4's step).
-        for r_ in range(dim):
-            acc = a_d[r_, 0] * particles[i, 0]
-            for c in range(1, dim):
-                acc += a_d[r_, c] * particles[i, c]
-            for c in range(dim):
-                acc += l_d[r_, c] * noise[i, c]
-            state[r_] = acc
-        for r_ in range(dim):
-            particles[i, r_] = state[r_]
+    half_precision = 0.5 / obs_var
+    if particles.shape[1] == 2:
+        _propagate_two(particles, a_d, l_d, noise)
+    else:
+        _propagate_columns(particles, a_d, l_d, noise, tmp)
+    for i in range(n):  # the Gaussian likelihood of the heave (vectorised)
         r = observation - particles[i, 0]
-        weights[i] = math.log(max(weights[i], 1e-300)) - 0.5 * r * r / obs_var
-        if weights[i] > top:
-            top = weights[i]
-    total = 0.0
+        log_weights[i] = max(log_weights[i], _LOG_WEIGHT_FLOOR) - half_precision * (r * r)
+    log_total = normalize_log_weights(log_weights, weights)
+    if not (log_total > -np.inf and log_total < np.inf):
+        log_total = 0.0
+        weights[:] = 1.0 / n
+        log_weights[:] = -math.log(n)
     for i in range(n):
-        weights[i] = math.exp(weights[i] - top)
-        total += weights[i]
-    for i in range(n):
-        weights[i] /= total
+        log_weights[i] -= log_total
     if effective_sample_size(weights) < 0.5 * n:
         systematic_resample(weights, uniform, idx)
         for i in range(n):
-            for c in range(dim):
+            for c in range(particles.shape[1]):
                 tmp[i, c] = particles[idx[i], c]
         for i in range(n):
-            for c in range(dim):
+            for c in range(particles.shape[1]):
                 particles[i, c] = tmp[i, c]
             weights[i] = 1.0 / n
+            log_weights[i] = -math.log(n)
 
 
 class ParticleDeckPredictor(CompiledCalls, _Predictor):
-    """Bootstrap particle filter on the heave model (the paper's predictor)."""
+    """Bootstrap particle filter on the heave model (the paper's predictor).
+
+    Its state: ``particles`` (N x order), their normalised ``log_weights`` (carried from
+    update to update) and ``weights`` (their exponentials, which the mean and the
+    prediction read); every update writes both.
+    """
 
     name = "pf"
     _compiled_calls = ("_update", "_predict")
@@ -149,6 +191,7 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
         chol = np.linalg.cholesky(model.stationary_covariance() + 1e-12 * np.eye(n))
         self.particles = rng.standard_normal((num_particles, n)) @ chol.T
         self.weights = np.full(num_particles, 1.0 / num_particles)
+        self.log_weights = np.full(num_particles, -math.log(num_particles))
         self._noise = np.empty((num_particles, n))
         self._idx = np.empty(num_particles, dtype=np.int64)
         self._tmp = np.empty((num_particles, n))
@@ -157,8 +200,8 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
     def _resolve_calls(self) -> None:
         """The two kernels of every step, called without the dispatcher's type resolution."""
         self._update = entry_point(
-            _pf_update, self.particles, self.weights, self.a_d, self.l_d, self._noise, 0.0,
-            1.0, 0.5, self._idx, self._tmp,
+            _pf_update, self.particles, self.log_weights, self.weights, self.a_d, self.l_d,
+            self._noise, 0.0, 1.0, 0.5, self._idx, self._tmp,
         )  # fmt: skip
         self._predict = entry_point(
             _pf_predict, self.weights, self.particles, self.a_d, 1, np.empty(2)
@@ -169,6 +212,7 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
         self.rng.standard_normal(out=self._noise)
         self._update(
             self.particles,
+            self.log_weights,
             self.weights,
             self.a_d,
             self.l_d,
@@ -185,6 +229,7 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
         (the same draws and the same state as the calls one by one)."""
         _pf_series(
             self.particles,
+            self.log_weights,
             self.weights,
             self.a_d,
             self.l_d,
@@ -210,7 +255,8 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
 
 
 @njit(cache=True, error_model="numpy")
-def _pf_series(particles, weights, a_d, l_d, noise, observations, obs_var, rng, idx, tmp):
+def _pf_series(particles, log_weights, weights, a_d, l_d, noise, observations, obs_var, rng,
+               idx, tmp):  # fmt: skip
     """The deck particle filter's updates with ``observations`` in turn, the draws made
     from ``rng`` inside the kernel as :meth:`ParticleDeckPredictor.update` makes them: the
     propagation noise row by row (the order of ``rng.standard_normal(out=noise)``), then
@@ -221,8 +267,8 @@ def _pf_series(particles, weights, a_d, l_d, noise, observations, obs_var, rng, 
             for c in range(noise.shape[1]):
                 noise[i, c] = rng.standard_normal()
         uniform = rng.random()
-        _pf_update(particles, weights, a_d, l_d, noise, observations[k], obs_var, uniform,
-                   idx, tmp)  # fmt: skip
+        _pf_update(particles, log_weights, weights, a_d, l_d, noise, observations[k], obs_var,
+                   uniform, idx, tmp)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
