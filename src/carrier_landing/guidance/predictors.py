@@ -23,32 +23,18 @@ import math
 import operator
 
 import numpy as np
-from numba import njit
 
 from carrier_landing.compiled import CompiledCalls, entry_point
 from carrier_landing.environment.deck import DeckHeaveModel, LinearDeckModel
-from carrier_landing.smc import effective_sample_size, normalize_log_weights, systematic_resample
-from carrier_landing.vecmath import FASTMATH
+from carrier_landing.guidance.deck_filter import (
+    pf_predict,
+    pf_series,
+    pf_update,
+    propagate_mean,
+    weighted_mean,
+)
 
 PredictorModel = DeckHeaveModel | LinearDeckModel
-
-
-@njit(cache=True, error_model="numpy")
-def _propagate_mean(a_d, mean, steps, out):
-    """Heave of ``A_d^j mean`` for ``j = 0..steps`` (sums in index order)."""
-    n = mean.shape[0]
-    m = mean.copy()
-    nxt = np.empty(n)
-    out[0] = m[0]
-    for j in range(1, steps + 1):
-        for i in range(n):
-            acc = a_d[i, 0] * m[0]
-            for c in range(1, n):
-                acc += a_d[i, c] * m[c]
-            nxt[i] = acc
-        m[:] = nxt
-        out[j] = m[0]
-    return out
 
 
 class _Predictor:
@@ -87,82 +73,7 @@ class KalmanDeckPredictor(_Predictor):
 
     def predict(self, steps: int, out: np.ndarray | None = None) -> np.ndarray:
         out = np.empty(steps + 1) if out is None else out
-        return _propagate_mean(self.a_d, self.mean, steps, out)
-
-
-# A weight below 1e-300 counts as 1e-300 (its logarithm: ``log(1e-300)``), so that a
-# particle far from every observation so far can still come back.
-_LOG_WEIGHT_FLOOR = math.log(1e-300)
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _propagate_two(particles, a_d, l_d, noise):
-    """``x <- A_d x + L_d eta`` for every particle of a 2-state model (Eq. 4's step),
-    written out so that the loop vectorises; the sums in index order."""
-    a00, a01, a10, a11 = a_d[0, 0], a_d[0, 1], a_d[1, 0], a_d[1, 1]
-    l00, l01, l10, l11 = l_d[0, 0], l_d[0, 1], l_d[1, 0], l_d[1, 1]
-    for i in range(particles.shape[0]):
-        x0, x1, e0, e1 = particles[i, 0], particles[i, 1], noise[i, 0], noise[i, 1]
-        particles[i, 0] = a00 * x0 + a01 * x1 + l00 * e0 + l01 * e1
-        particles[i, 1] = a10 * x0 + a11 * x1 + l10 * e0 + l11 * e1
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _propagate_columns(particles, a_d, l_d, noise, tmp):
-    """``x <- A_d x + L_d eta`` for every particle of a model of any order, one state
-    component at a time over all particles (the inner loops run over particles and
-    vectorise); the sums in index order, through ``tmp``."""
-    n, dim = particles.shape
-    for r_ in range(dim):
-        a0 = a_d[r_, 0]
-        for i in range(n):
-            tmp[i, r_] = a0 * particles[i, 0]
-        for c in range(1, dim):
-            a = a_d[r_, c]
-            for i in range(n):
-                tmp[i, r_] += a * particles[i, c]
-        for c in range(dim):
-            l_rc = l_d[r_, c]
-            for i in range(n):
-                tmp[i, r_] += l_rc * noise[i, c]
-    particles[:] = tmp
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _pf_update(particles, log_weights, weights, a_d, l_d, noise, observation, obs_var,
-               uniform, idx, tmp):  # fmt: skip
-    """Propagate, weight and (when ESS < N/2) resample the deck particles in place.
-
-    The filter's state is the normalised log-weights (``log_weights``), kept between
-    updates so that no logarithm is taken per particle; ``weights`` are their exponentials
-    (``smc.normalize_log_weights``, vectorised). A likelihood that leaves no weight finite
-    (a NaN observation) leaves the particles equally weighted."""
-    n = particles.shape[0]
-    half_precision = 0.5 / obs_var
-    if particles.shape[1] == 2:
-        _propagate_two(particles, a_d, l_d, noise)
-    else:
-        _propagate_columns(particles, a_d, l_d, noise, tmp)
-    for i in range(n):  # the Gaussian likelihood of the heave (vectorised)
-        r = observation - particles[i, 0]
-        log_weights[i] = max(log_weights[i], _LOG_WEIGHT_FLOOR) - half_precision * (r * r)
-    log_total = normalize_log_weights(log_weights, weights)
-    if not (log_total > -np.inf and log_total < np.inf):
-        log_total = 0.0
-        weights[:] = 1.0 / n
-        log_weights[:] = -math.log(n)
-    for i in range(n):
-        log_weights[i] -= log_total
-    if effective_sample_size(weights) < 0.5 * n:
-        systematic_resample(weights, uniform, idx)
-        for i in range(n):
-            for c in range(particles.shape[1]):
-                tmp[i, c] = particles[idx[i], c]
-        for i in range(n):
-            for c in range(particles.shape[1]):
-                particles[i, c] = tmp[i, c]
-            weights[i] = 1.0 / n
-            log_weights[i] = -math.log(n)
+        return propagate_mean(self.a_d, self.mean, steps, out)
 
 
 class ParticleDeckPredictor(CompiledCalls, _Predictor):
@@ -200,11 +111,11 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
     def _resolve_calls(self) -> None:
         """The two kernels of every step, called without the dispatcher's type resolution."""
         self._update = entry_point(
-            _pf_update, self.particles, self.log_weights, self.weights, self.a_d, self.l_d,
+            pf_update, self.particles, self.log_weights, self.weights, self.a_d, self.l_d,
             self._noise, 0.0, 1.0, 0.5, self._idx, self._tmp,
         )  # fmt: skip
         self._predict = entry_point(
-            _pf_predict, self.weights, self.particles, self.a_d, 1, np.empty(2)
+            pf_predict, self.weights, self.particles, self.a_d, 1, np.empty(2)
         )
 
     def update(self, observation: float | None) -> None:
@@ -227,7 +138,7 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
     def update_series(self, observations: np.ndarray) -> None:
         """:meth:`update` with each of ``observations`` in turn, in one compiled loop
         (the same draws and the same state as the calls one by one)."""
-        _pf_series(
+        pf_series(
             self.particles,
             self.log_weights,
             self.weights,
@@ -243,49 +154,15 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
 
     @property
     def mean(self) -> np.ndarray:
-        return _weighted_mean(self.weights, self.particles, np.empty(self.particles.shape[1]))
+        return weighted_mean(self.weights, self.particles, np.empty(self.particles.shape[1]))
 
     def predict(self, steps: int, out: np.ndarray | None = None) -> np.ndarray:
         if out is None:
             out = np.empty(steps + 1)
         elif not (isinstance(out, np.ndarray) and out.dtype == np.float64 and out.ndim == 1
                   and out.flags.c_contiguous and out.flags.writeable):  # fmt: skip
-            return _pf_predict(self.weights, self.particles, self.a_d, steps, out)
+            return pf_predict(self.weights, self.particles, self.a_d, steps, out)
         return self._predict(self.weights, self.particles, self.a_d, operator.index(steps), out)
-
-
-@njit(cache=True, error_model="numpy")
-def _pf_series(particles, log_weights, weights, a_d, l_d, noise, observations, obs_var, rng,
-               idx, tmp):  # fmt: skip
-    """The deck particle filter's updates with ``observations`` in turn, the draws made
-    from ``rng`` inside the kernel as :meth:`ParticleDeckPredictor.update` makes them: the
-    propagation noise row by row (the order of ``rng.standard_normal(out=noise)``), then
-    the resampling uniform (Numba's Generator methods give NumPy's numbers). Passing a
-    Generator to a compiled function costs ~15 us, so the per-step update draws in NumPy."""
-    for k in range(observations.shape[0]):
-        for i in range(noise.shape[0]):
-            for c in range(noise.shape[1]):
-                noise[i, c] = rng.standard_normal()
-        uniform = rng.random()
-        _pf_update(particles, log_weights, weights, a_d, l_d, noise, observations[k], obs_var,
-                   uniform, idx, tmp)  # fmt: skip
-
-
-@njit(cache=True, error_model="numpy")
-def _weighted_mean(weights, particles, out):
-    """``sum_i w_i x_i`` (summed in particle order)."""
-    for c in range(particles.shape[1]):
-        acc = 0.0
-        for i in range(particles.shape[0]):
-            acc += weights[i] * particles[i, c]
-        out[c] = acc
-    return out
-
-
-@njit(cache=True, error_model="numpy")
-def _pf_predict(weights, particles, a_d, steps, out):
-    mean = _weighted_mean(weights, particles, np.empty(particles.shape[1]))
-    return _propagate_mean(a_d, mean, steps, out)
 
 
 class AutoregressiveDeckPredictor(_Predictor):

@@ -93,13 +93,14 @@ def observe_truth(run, state: np.ndarray, airspeed_mps: float, compiled=true_air
     ``compiled``: :func:`true_air_data`, or its compiled entry for the types of
     ``state`` and ``run.problem`` (:func:`carrier_landing.compiled.entry_point`; the loop
     resolves it once per run)."""
-    dist = run.environment.step(state[X], state[H], airspeed_mps).tolist()
+    values = state.tolist()
+    dist = run.environment.step(values[X], values[H], airspeed_mps).tolist()
     wind_x = dist[_WIND_U]
     wind_h = -dist[_WIND_W]
     deck = dist[_DECK_HEAVE]
     deck_rate = dist[_DECK_RATE]
     airspeed, alpha, x_dot, h_dot, margin = compiled(state, wind_x, wind_h, run.problem)
-    theta, h = state[THETA], state[H]
+    theta, h = values[THETA], values[H]
     return Truth(wind_x, wind_h, deck, deck_rate, airspeed, alpha, x_dot, h_dot, theta,
                  h - deck, h_dot - deck_rate, margin)  # fmt: skip
 
@@ -113,15 +114,17 @@ class StepLog:
         self.dt_s = run.dt_s
         names = [n for n in dict.fromkeys(info_names) if n not in LOOP_INFO_COLUMNS]
         self.info_columns = (*names, *LOOP_INFO_COLUMNS)
+        self._missing = (math.nan,) * len(self.info_columns)  # a column absent from info
         self.rows: list[tuple] = []
         self._times: list[float] = []
 
     def record(self, k, state, truth: Truth, command, applied, prediction, info, solve_time_s):
-        glide = glide_slope_height(state[X], truth.deck_m, self.problem)
+        values = state.tolist()
+        glide = glide_slope_height(values[X], truth.deck_m, self.problem)
         self.rows.append(
             (
                 k * self.dt_s,
-                *state.tolist(),
+                *values,
                 truth.airspeed_mps,
                 truth.alpha_rad,
                 math.atan2(truth.h_dot_mps, truth.x_dot_mps),
@@ -134,17 +137,20 @@ class StepLog:
                 float(prediction[0]),
                 float(prediction[-1]),
                 glide,
-                state[H] - glide,
+                values[H] - glide,
                 truth.wind_x_mps,
                 truth.wind_h_mps,
                 truth.state_margin_max,
-                *[info.get(key, math.nan) for key in self.info_columns],
+                *map(info.get, self.info_columns, self._missing),
             )
         )
         self._times.append(solve_time_s)
 
     def frame(self) -> pd.DataFrame:
-        frame = pd.DataFrame(self.rows, columns=[*BASE_COLUMNS, *self.info_columns], dtype=float)
+        columns = [*BASE_COLUMNS, *self.info_columns]
+        # One float array first (pandas' own conversion of a list of rows is ~10x slower).
+        values = np.array(self.rows, dtype=float).reshape(len(self.rows), len(columns))
+        frame = pd.DataFrame(values, columns=columns)
         for name, values in loads(frame, self.plant, self.dt_s).items():
             frame[name] = values
         return frame

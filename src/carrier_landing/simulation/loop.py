@@ -37,6 +37,7 @@ from carrier_landing.simulation.trajectory import Trajectory
 from carrier_landing.simulation.waveoff import climb_out_command
 
 MAX_CONSECUTIVE_FALLBACKS = 25
+_FLOAT_TYPE = {float}
 
 
 class _Counters:
@@ -239,7 +240,7 @@ def _info_value(key, value) -> float:
 def _info_floats(info) -> dict[str, float]:
     """A controller's ``info`` as a dict of floats (a clear error naming a value that is
     not a number)."""
-    if type(info) is dict and all(type(value) is float for value in info.values()):
+    if type(info) is dict and set(map(type, info.values())) <= _FLOAT_TYPE:
         return info  # already so (the built-in controllers); the loop never writes into it
     info = dict(info)  # once: ``info`` may be a one-shot iterable of pairs
     try:
