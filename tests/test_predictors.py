@@ -348,19 +348,23 @@ def test_particle_filter_update_is_the_bootstrap_step_written_in_numpy(order):
     """Twenty updates of the compiled filter (the 2-state model's written-out propagation,
     or the any-order one) against the same step in NumPy from the same state and the same
     draws (a copy of the stream): particles, weights and log-weights to round-off, through
-    steps that resample and steps that do not, with observations near and far."""
+    steps that resample and steps that do not, with observations near and far and lost ones
+    (``None``: the likelihood is flat, the weights only carried)."""
     model = DeckHeaveModel(wave_height_m=3.0) if order == 2 else _oscillators(order)
     pf = ParticleDeckPredictor(model, DT, 0.05, 300, np.random.default_rng(order))
-    a_d, l_d = model.discretize(DT)
+    # A full noise matrix (every model's own is lower-triangular): each term of L_d counts.
+    pf.l_d[:] += 0.2 * np.abs(pf.l_d).max() * np.random.default_rng(10).random(pf.l_d.shape)
+    a_d, l_d = pf.a_d.copy(), pf.l_d.copy()
     observations = 0.4 * np.sin(0.3 * np.arange(20)) + np.where(np.arange(20) % 7 == 3, 0.5, 0.0)
     resampled = []
-    for z in observations:
+    for k, z in enumerate(observations):
+        lost = k % 5 == 4  # a dropout: propagate only
         twin = copy.deepcopy(pf.rng)
         noise = twin.standard_normal(pf.particles.shape)
         uniform = twin.random()
-        expected = _reference_update(pf.particles, pf.weights, a_d, l_d, noise, z,
-                                     pf.obs_var, uniform)  # fmt: skip
-        pf.update(float(z))
+        expected = _reference_update(pf.particles, pf.weights, a_d, l_d, noise, 0.0 if lost else z,
+                                     np.inf if lost else pf.obs_var, uniform)  # fmt: skip
+        pf.update(None if lost else float(z))
         np.testing.assert_allclose(pf.particles, expected[0], rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(pf.weights, expected[1], rtol=1e-11, atol=1e-300)
         np.testing.assert_allclose(np.exp(pf.log_weights), pf.weights, rtol=1e-13, atol=0)
