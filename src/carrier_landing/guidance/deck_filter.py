@@ -138,5 +138,7 @@ def weighted_mean(weights, particles, out):
 
 @njit(cache=True, error_model="numpy")
 def pf_predict(weights, particles, a_d, steps, out):
+    """The heave of ``A_d^j`` times the weighted mean, ``j = 0..steps``, into ``out``
+    (returns nothing: boxing a returned array costs ~0.5 us a call)."""
     mean = weighted_mean(weights, particles, np.empty(particles.shape[1]))
-    return propagate_mean(a_d, mean, steps, out)
+    propagate_mean(a_d, mean, steps, out)

@@ -161,8 +161,10 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
             out = np.empty(steps + 1)
         elif not (isinstance(out, np.ndarray) and out.dtype == np.float64 and out.ndim == 1
                   and out.flags.c_contiguous and out.flags.writeable):  # fmt: skip
-            return pf_predict(self.weights, self.particles, self.a_d, steps, out)
-        return self._predict(self.weights, self.particles, self.a_d, operator.index(steps), out)
+            pf_predict(self.weights, self.particles, self.a_d, steps, out)
+            return out
+        self._predict(self.weights, self.particles, self.a_d, operator.index(steps), out)
+        return out
 
 
 class AutoregressiveDeckPredictor(_Predictor):
