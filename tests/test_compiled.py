@@ -164,3 +164,27 @@ def test_a_flight_saved_part_way_flies_on_as_the_original(how, monkeypatch):
             np.testing.assert_array_equal(copy.state, flight.state, err_msg=name)
         np.testing.assert_array_equal(copy.prediction, flight.prediction)
         assert copy.log.rows[-1][:20] == flight.log.rows[-1][:20]
+
+
+def test_a_deck_filter_pickled_without_log_weights_goes_on_from_its_weights():
+    """A particle deck filter pickled before it carried log-weights (its state without
+    ``log_weights``) unpickles with them taken from its weights, and its next updates are
+    the original's to round-off."""
+    run = build_run(cl.ScenarioConfig(), 5, "capf-improved")
+    predictor = run.predictor
+    for offset in (0.01, -0.02, 0.01, 0.0, 0.02, -0.01):  # near the predicted heave
+        predictor.update(float(predictor.predict(1)[1]) + offset)
+        if np.ptp(predictor.weights) > 0.5 / predictor.weights.size:
+            break  # unequal weights: what the state carries matters
+    assert np.ptp(predictor.weights) > 0.5 / predictor.weights.size
+    state = predictor.__getstate__()
+    del state["log_weights"]
+    old = pickle.loads(pickle.dumps(predictor))
+    old.__dict__.clear()
+    old.__setstate__(pickle.loads(pickle.dumps(state)))
+    for offset in (0.02, None, -0.01, 0.03):
+        z = None if offset is None else float(predictor.predict(1)[1]) + offset
+        predictor.update(z)
+        old.update(z)
+        np.testing.assert_allclose(old.particles, predictor.particles, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(old.weights, predictor.weights, rtol=1e-10, atol=1e-300)
