@@ -32,9 +32,10 @@ def propagate_mean(a_d, mean, steps, out):
     return out
 
 
-# A weight below 1e-300 counts as 1e-300 (its logarithm: ``log(1e-300)``), so that a
+# A weight below this counts as this (in the log domain: its logarithm), so that a
 # particle far from every observation so far can still come back.
-_LOG_WEIGHT_FLOOR = math.log(1e-300)
+WEIGHT_FLOOR = 1e-300
+_LOG_WEIGHT_FLOOR = math.log(WEIGHT_FLOOR)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -90,9 +91,8 @@ def pf_update(particles, log_weights, weights, a_d, l_d, noise, observation, obs
         log_weights[i] = max(log_weights[i], _LOG_WEIGHT_FLOOR) - half_precision * (r * r)
     log_total = normalize_log_weights(log_weights, weights)
     if not (log_total > -np.inf and log_total < np.inf):
-        log_total = 0.0
-        weights[:] = 1.0 / n
-        log_weights[:] = -math.log(n)
+        _equal_weights(log_weights, weights)
+        return
     for i in range(n):
         log_weights[i] -= log_total
     if effective_sample_size(weights) < 0.5 * n:
@@ -100,11 +100,16 @@ def pf_update(particles, log_weights, weights, a_d, l_d, noise, observation, obs
         for i in range(n):
             for c in range(particles.shape[1]):
                 tmp[i, c] = particles[idx[i], c]
-        for i in range(n):
-            for c in range(particles.shape[1]):
-                particles[i, c] = tmp[i, c]
-            weights[i] = 1.0 / n
-            log_weights[i] = -math.log(n)
+        particles[:] = tmp
+        _equal_weights(log_weights, weights)
+
+
+@njit(cache=True, error_model="numpy")
+def _equal_weights(log_weights, weights):
+    """Every particle weighted ``1 / N`` (after resampling, or when no weight is finite)."""
+    n = weights.shape[0]
+    weights[:] = 1.0 / n
+    log_weights[:] = -math.log(n)
 
 
 @njit(cache=True, error_model="numpy")

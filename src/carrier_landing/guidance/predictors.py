@@ -27,6 +27,7 @@ import numpy as np
 from carrier_landing.compiled import CompiledCalls, entry_point
 from carrier_landing.environment.deck import DeckHeaveModel, LinearDeckModel
 from carrier_landing.guidance.deck_filter import (
+    WEIGHT_FLOOR,
     pf_predict,
     pf_series,
     pf_update,
@@ -120,7 +121,7 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
 
     def __setstate__(self, state: dict) -> None:
         if "log_weights" not in state:  # pickled before the filter carried its log-weights
-            state = {**state, "log_weights": np.log(np.maximum(state["weights"], 1e-300))}
+            state = {**state, "log_weights": np.log(np.maximum(state["weights"], WEIGHT_FLOOR))}
         super().__setstate__(state)
 
     def update(self, observation: float | None) -> None:

@@ -151,8 +151,8 @@ class StepLog:
         # One float array first (pandas' own conversion of a list of rows is ~10x slower).
         values = np.array(self.rows, dtype=float).reshape(len(self.rows), len(columns))
         frame = pd.DataFrame(values, columns=columns)
-        for name, values in loads(frame, self.plant, self.dt_s).items():
-            frame[name] = values
+        for name, column in loads(frame, self.plant, self.dt_s).items():
+            frame[name] = column
         return frame
 
     def solve_times(self) -> np.ndarray:
