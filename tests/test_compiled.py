@@ -13,7 +13,9 @@ from numba import njit
 from numba.core.registry import CPUDispatcher
 
 import carrier_landing as cl
-from carrier_landing.compiled import entry_point
+from carrier_landing.compiled import CompiledCalls, entry_point
+from carrier_landing.environment.deck import DeckHeaveModel
+from carrier_landing.guidance.predictors import ParticleDeckPredictor
 from carrier_landing.simulation.loop import Flight
 from carrier_landing.simulation.setup import build_run
 
@@ -91,6 +93,75 @@ def test_the_environment_and_the_deck_filter_pickle_and_go_on_as_the_original():
         predictor_copy.update(0.1 * k)
         np.testing.assert_array_equal(predictor_copy.predict(8), predictor.predict(8))
     np.testing.assert_array_equal(predictor_copy.weights, predictor.weights)
+
+
+def _compiled_objects(obj, path="flight", seen=None):
+    """``{path: object}`` of every object with compiled entry points reachable from ``obj``
+    through the package's objects' attributes, tuples, lists and dicts."""
+    seen = set() if seen is None else seen
+    if id(obj) in seen:
+        return {}
+    seen.add(id(obj))
+    found = {path: obj} if isinstance(obj, CompiledCalls) else {}
+    if isinstance(obj, tuple | list):
+        items = [(f"{path}[{i}]", v) for i, v in enumerate(obj)]
+    elif isinstance(obj, dict):
+        items = [(f"{path}[{k!r}]", v) for k, v in obj.items()]
+    elif type(obj).__module__.startswith("carrier_landing") and hasattr(obj, "__dict__"):
+        items = [(f"{path}.{k}", v) for k, v in vars(obj).items()]
+    else:
+        items = []
+    for where, value in items:
+        found.update(_compiled_objects(value, where, seen))
+    return found
+
+
+@pytest.mark.parametrize("deck", ["paper", "sea"])
+def test_an_unpickled_flight_calls_the_compiled_functions_of_the_original(deck):
+    """Every entry point an unpickled flight resolves again is the original's compiled
+    function (the same Numba types: an array's layout or writeability is part of them).
+    A transposed view among the deck model's matrices came back contiguous from a pickle;
+    the copy then ran a kernel compiled apart, which is not always the same to the last
+    bit (it flew 1 ulp apart from the original in some test processes)."""
+    scenario = cl.with_overrides(cl.ScenarioConfig(), {"environment.deck.model": deck})
+    for name in ("capf-improved", "mppi"):
+        run = build_run(scenario, 5, name)
+        flight = Flight(run)
+        run.controller.reset(flight.applied.copy())
+        for _ in range(3):
+            flight.apply(*run.controller.step(flight.observe()))
+        original = _compiled_objects(flight)
+        copies = _compiled_objects(pickle.loads(pickle.dumps(flight)))
+        assert original.keys() == copies.keys()
+        assert {"flight", "flight.run.environment", "flight.run.predictor"} <= original.keys()
+        for path, obj in original.items():
+            for call in obj._compiled_calls:
+                if hasattr(obj, call):
+                    assert getattr(copies[path], call) is getattr(obj, call), (name, path, call)
+
+
+class _ViewsModel:
+    """A deck model whose discretisation comes as a strided view and a Fortran-ordered
+    array (a user's model may give any layout; a pickle makes the view contiguous)."""
+
+    def __init__(self, model):
+        self.model = model
+
+    def discretize(self, dt):
+        a_d, l_d = self.model.discretize(dt)
+        spaced = np.zeros((a_d.shape[0], 2 * a_d.shape[1]))
+        spaced[:, ::2] = a_d
+        return spaced[:, ::2], np.asfortranarray(l_d)
+
+    def stationary_covariance(self):
+        return self.model.stationary_covariance()
+
+
+def test_a_deck_filter_of_any_matrix_layout_unpickles_to_the_same_compiled_functions():
+    predictor = ParticleDeckPredictor(_ViewsModel(DeckHeaveModel()), 0.05, 0.05, 50,
+                                      np.random.default_rng(1))  # fmt: skip
+    copy = pickle.loads(pickle.dumps(predictor))
+    assert copy._update is predictor._update and copy._predict is predictor._predict
 
 
 class _Spy:

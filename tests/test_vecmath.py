@@ -170,10 +170,10 @@ def test_polynomial_coefficients_match_the_series():
     by ``t s`` <= 0.07 in the functions, so this error is a fraction of an ulp there."""
     s = np.linspace(0.0, vm._TAN_PI_8**2, 2001)
     got = np.polynomial.polynomial.polyval(s, vm._ATAN)
-    assert np.max(np.abs(got - vm._atan_correction(s))) < 2e-15
+    assert np.max(np.abs(got - vm._arc_correction(s, -1.0))) < 2e-15
     s = np.linspace(0.0, 1.0 / 9.0, 2001)
     got = np.polynomial.polynomial.polyval(s, vm._ATANH)
-    assert np.max(np.abs(got - vm._atanh_correction(s))) < 2e-15
+    assert np.max(np.abs(got - vm._arc_correction(s, 1.0))) < 2e-15
     assert vm._EXP[5] == 1.0 / 120.0 and vm._SIN[0] == -1.0 / 6.0 and vm._COS[0] == 1.0 / 24.0
 
 

@@ -187,41 +187,50 @@ def _interpolated_power_series(series, upper: float, degree: int) -> tuple[float
     return tuple(float(c) for c in cheb.convert(kind=np.polynomial.Polynomial).coef)
 
 
-def _atan_correction(s):
-    """``(atan(t) / t - 1) / s`` with ``s = t^2``: ``sum_k (-1)^(k+1) s^k / (2k + 3)``."""
+def _arc_correction(s, sign: float):
+    """``(f(t) / t - 1) / s`` with ``s = t^2`` for ``f = atan`` (``sign`` -1) or ``atanh``
+    (+1): ``sum_k sign^(k+1) s^k / (2k + 3)``."""
     s = np.asarray(s, dtype=float)
-    return sum((-1.0) ** (k + 1) * s**k / (2 * k + 3) for k in range(80))
-
-
-def _atanh_correction(s):
-    """``(atanh(t) / t - 1) / s`` with ``s = t^2``: ``sum_k s^k / (2k + 3)``."""
-    s = np.asarray(s, dtype=float)
-    return sum(s**k / (2 * k + 3) for k in range(80))
+    return sum(sign ** (k + 1) * s**k / (2 * k + 3) for k in range(80))
 
 
 # atan on |t| <= tan(pi/8) (s <= 0.1716) and atanh on |t| <= 1/3 (s <= 1/9), degrees with
 # margin: the tests bound the polynomials against their series (2e-15, mostly the rounding
 # of the conversion to the power basis) and the functions' final error.
-_ATAN = _interpolated_power_series(_atan_correction, _TAN_PI_8**2, 14)
-_ATANH = _interpolated_power_series(_atanh_correction, 1.0 / 9.0, 13)
+_ATAN = _interpolated_power_series(lambda s: _arc_correction(s, -1.0), _TAN_PI_8**2, 14)
+_ATANH = _interpolated_power_series(lambda s: _arc_correction(s, 1.0), 1.0 / 9.0, 13)
 
 
-def _horner(coefficients: tuple[float, ...]):
-    """A compiled ``p(x) = c[0] + c[1] x + ...`` in Horner form, written out term by term
-    (a loop over a tuple would compile to a switch, which stops the vectoriser)."""
-    text = repr(coefficients[-1])
-    for c in reversed(coefficients[:-1]):
-        text = f"({text}) * x + {c!r}"
+def _estrin_text(c: tuple[float, ...]) -> str:
+    """``c[0] + c[1] x + ...`` in Estrin's form: ``low + x^m high`` with ``m`` the largest
+    power of two below ``len(c)``, each half again so (``x2, x4, x8`` named by the caller)."""
+    if len(c) <= 2:
+        return repr(c[0]) if len(c) == 1 else f"({c[0]!r} + {c[1]!r} * x)"
+    m = 1 << (len(c) - 1).bit_length() - 1
+    return f"({_estrin_text(c[:m])} + x{m} * {_estrin_text(c[m:])})"
+
+
+def _polynomial(coefficients: tuple[float, ...], leading: int = 0):
+    """A compiled ``c[0] + c[1] x + ...`` written out (a loop over a tuple would compile to
+    a switch, which stops the vectoriser): the first ``leading`` terms in Horner's form
+    around the rest in Estrin's. Horner's is a chain of one multiply-add per term, each
+    waiting for the last; Estrin's longest chain is ~log2 of the degree, and the CAPF's SIMD
+    passes wait on these chains (``docs/performance.md``). ``exp``'s polynomial is its whole
+    result, so its first term stays in Horner's form: one rounding of ``1 + x E``."""
+    text = _estrin_text(coefficients[leading:])
+    for c in reversed(coefficients[:leading]):
+        text = f"{c!r} + x * ({text})"
+    powers = "    x2 = x * x\n    x4 = x2 * x2\n    x8 = x4 * x4\n"
     namespace: dict = {}
-    exec(f"def polynomial(x):\n    return {text}\n", namespace)  # noqa: S102 (generated)
+    exec(f"def polynomial(x):\n{powers}    return {text}\n", namespace)  # noqa: S102
     return _kernel(namespace["polynomial"])
 
 
-_EXP_POLY = _horner(_EXP)
-_SIN_POLY = _horner(_SIN)
-_COS_POLY = _horner(_COS)
-_ATAN_POLY = _horner(_ATAN)
-_ATANH_POLY = _horner(_ATANH)
+_EXP_POLY = _polynomial(_EXP, leading=1)
+_SIN_POLY = _polynomial(_SIN)
+_COS_POLY = _polynomial(_COS)
+_ATAN_POLY = _polynomial(_ATAN)
+_ATANH_POLY = _polynomial(_ATANH)
 
 
 # --- the functions ---------------------------------------------------------------------

@@ -23,7 +23,10 @@ def discretize_exact(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarra
     m[:n, n:] = b @ b.T
     m[n:, n:] = a.T
     e = expm(m * dt)
-    a_d = e[n:, n:].T
+    # A contiguous copy, not the transposed view: an array's layout is part of a compiled
+    # kernel's signature, and a pickle would turn the view into a contiguous array (an
+    # unpickled run would then call a kernel compiled apart, not always to the same bits).
+    a_d = np.ascontiguousarray(e[n:, n:].T)
     q_d = a_d @ e[:n, n:]
     return a_d, 0.5 * (q_d + q_d.T)
 

@@ -48,13 +48,21 @@ class _Predictor:
             self.update(float(z))
 
 
+def _contiguous(matrices):
+    """C-contiguous float copies of a model's ``(A_d, L_d)`` where they are not: the
+    kernels are compiled for the arrays' layout, and a pickle makes any array contiguous
+    (an unpickled filter would otherwise call a kernel compiled apart, and a compiled
+    variant is not always the same to the last bit)."""
+    return tuple(np.ascontiguousarray(m, dtype=float) for m in matrices)
+
+
 class KalmanDeckPredictor(_Predictor):
     """Kalman filter on the exactly discretised heave model."""
 
     name = "kf"
 
     def __init__(self, model: PredictorModel, dt: float, observation_std_m: float):
-        self.a_d, l_d = model.discretize(dt)
+        self.a_d, l_d = _contiguous(model.discretize(dt))
         self.q_d = l_d @ l_d.T
         self.r = max(observation_std_m, 1e-6) ** 2
         n = self.a_d.shape[0]
@@ -96,7 +104,7 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
         num_particles: int,
         rng: np.random.Generator,
     ):
-        self.a_d, self.l_d = model.discretize(dt)
+        self.a_d, self.l_d = _contiguous(model.discretize(dt))
         self.obs_var = max(observation_std_m, 1e-6) ** 2
         self.rng = rng
         n = self.a_d.shape[0]
