@@ -7,6 +7,8 @@ Independent answer: a second generator of the same seed drawing one call per tak
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
@@ -35,6 +37,17 @@ def test_a_take_is_read_only_and_a_bad_block_is_refused():
         buffered.take(3)[0] = 1.0
     with pytest.raises(ValueError, match="block must be a positive number"):
         BufferedNormals(np.random.default_rng(1), block=0)
+
+
+def test_an_unpickled_buffer_takes_read_only_and_goes_on_with_the_same_normals():
+    buffered = BufferedNormals(np.random.default_rng(4), block=8)
+    buffered.take(3)
+    copy = pickle.loads(pickle.dumps(buffered))
+    with pytest.raises(ValueError):
+        copy.take(2)[0] = 1.0
+    buffered.take(2)
+    for n in (2, 9, 1):
+        np.testing.assert_array_equal(copy.take(n), buffered.take(n))
 
 
 def test_the_sensors_draw_what_one_call_per_measurement_drew():

@@ -86,6 +86,11 @@ class BufferedNormals:
         self._pos = pos + n
         return self._buffer[pos : pos + n]
 
+    def __setstate__(self, state: dict) -> None:
+        # A pickle gives the buffer back writeable; the takes of a copy stay read-only.
+        self.__dict__.update(state)
+        self._buffer.flags.writeable = False
+
     def take_one(self) -> float:
         """The next normal."""
         if self._pos >= self._buffer.size:
