@@ -15,7 +15,7 @@ from numba.core.registry import CPUDispatcher
 import carrier_landing as cl
 from carrier_landing.compiled import CompiledCalls, entry_point
 from carrier_landing.environment.deck import DeckHeaveModel
-from carrier_landing.guidance.predictors import ParticleDeckPredictor
+from carrier_landing.guidance.predictors import KalmanDeckPredictor, ParticleDeckPredictor
 from carrier_landing.simulation.loop import Flight
 from carrier_landing.simulation.setup import build_run
 
@@ -140,18 +140,22 @@ def test_an_unpickled_flight_calls_the_compiled_functions_of_the_original(deck):
                     assert getattr(copies[path], call) is getattr(obj, call), (name, path, call)
 
 
+def _strided(matrix):
+    spaced = np.zeros((matrix.shape[0], 2 * matrix.shape[1]))
+    spaced[:, ::2] = matrix
+    return spaced[:, ::2]
+
+
 class _ViewsModel:
-    """A deck model whose discretisation comes as a strided view and a Fortran-ordered
-    array (a user's model may give any layout; a pickle makes the view contiguous)."""
+    """A deck model whose discretisation comes as strided views (a user's model may give
+    any layout; a pickle makes a strided view contiguous, and keeps Fortran order)."""
 
     def __init__(self, model):
         self.model = model
 
     def discretize(self, dt):
         a_d, l_d = self.model.discretize(dt)
-        spaced = np.zeros((a_d.shape[0], 2 * a_d.shape[1]))
-        spaced[:, ::2] = a_d
-        return spaced[:, ::2], np.asfortranarray(l_d)
+        return _strided(a_d), _strided(l_d)
 
     def stationary_covariance(self):
         return self.model.stationary_covariance()
@@ -162,6 +166,10 @@ def test_a_deck_filter_of_any_matrix_layout_unpickles_to_the_same_compiled_funct
                                       np.random.default_rng(1))  # fmt: skip
     copy = pickle.loads(pickle.dumps(predictor))
     assert copy._update is predictor._update and copy._predict is predictor._predict
+    # The Kalman filter calls its kernel through the dispatcher: contiguous matrices, so
+    # that a pickle cannot change which compilation it calls.
+    kalman = KalmanDeckPredictor(_ViewsModel(DeckHeaveModel()), 0.05, 0.05)
+    assert kalman.a_d.flags.c_contiguous
 
 
 class _Spy:

@@ -177,6 +177,34 @@ def test_polynomial_coefficients_match_the_series():
     assert vm._EXP[5] == 1.0 / 120.0 and vm._SIN[0] == -1.0 / 6.0 and vm._COS[0] == 1.0 / 24.0
 
 
+def _polynomial_loop(polynomial):
+    @njit(error_model="numpy")
+    def values(x):
+        out = np.empty(x.shape[0])
+        for i in range(x.shape[0]):
+            out[i] = polynomial(x[i])
+        return out
+
+    return values
+
+
+@pytest.mark.parametrize("leading", [0, 1, 2, 3])
+def test_a_polynomial_in_estrins_form_is_the_polynomial(leading):
+    """Random coefficients of 4 to 16 terms (``leading`` of them in Horner's form) on
+    [-1, 1] against NumPy's ``polyval`` (Horner's form, in long double), to round-off;
+    more than 16 terms are refused (the form names powers up to ``x^8``)."""
+    rng = np.random.default_rng(leading)
+    x = np.linspace(-1.0, 1.0, 101)
+    for size in (4, 5, 7, 8, 9, 12, 15, 16):
+        c = tuple(float(v) for v in rng.uniform(-1.0, 1.0, size))
+        compiled = _polynomial_loop(vm._polynomial(c, leading))
+        reference = np.polynomial.polynomial.polyval(x.astype(np.longdouble), c)
+        scale = np.polynomial.polynomial.polyval(np.abs(x), np.abs(c))
+        assert np.max(np.abs(compiled(x) - reference) / scale) < 1e-14, (size, leading)
+    with pytest.raises(ValueError, match="1 to 16"):
+        vm._estrin_text(tuple(range(17)))
+
+
 def test_reduction_constants_sum_to_pi_and_ln2():
     """The split constants are exact leading parts: ``k * hi`` exact for |k| < 2^20."""
     for hi, mid, lo, value, bits in (

@@ -204,6 +204,8 @@ _ATANH = _interpolated_power_series(lambda s: _arc_correction(s, 1.0), 1.0 / 9.0
 def _estrin_text(c: tuple[float, ...]) -> str:
     """``c[0] + c[1] x + ...`` in Estrin's form: ``low + x^m high`` with ``m`` the largest
     power of two below ``len(c)``, each half again so (``x2, x4, x8`` named by the caller)."""
+    if not 1 <= len(c) <= 16:  # x2, x4, x8: up to 16 terms
+        raise ValueError(f"Estrin's form here takes 1 to 16 coefficients; got {len(c)}")
     if len(c) <= 2:
         return repr(c[0]) if len(c) == 1 else f"({c[0]!r} + {c[1]!r} * x)"
     m = 1 << (len(c) - 1).bit_length() - 1

@@ -50,8 +50,8 @@ class _Predictor:
 
 def _contiguous(matrices):
     """C-contiguous float copies of a model's ``(A_d, L_d)`` where they are not: the
-    kernels are compiled for the arrays' layout, and a pickle makes any array contiguous
-    (an unpickled filter would otherwise call a kernel compiled apart, and a compiled
+    kernels are compiled for the arrays' layout, and a pickle makes a strided view
+    contiguous (an unpickled filter would otherwise call a kernel compiled apart, and a compiled
     variant is not always the same to the last bit)."""
     return tuple(np.ascontiguousarray(m, dtype=float) for m in matrices)
 
