@@ -66,12 +66,8 @@ def _copy(lanes, lanes0, reps):
         lanes[:, :] = lanes0
 
 
-_HORNER_TEXT = repr(vm._EXP[-1])
-for _c in reversed(vm._EXP[:-1]):
-    _HORNER_TEXT = f"({_HORNER_TEXT}) * x + {_c!r}"
-_namespace: dict = {}
-exec(f"def horner(x):\n    return {_HORNER_TEXT}\n", _namespace)  # noqa: S102
-_horner = vm._kernel(_namespace["horner"])
+# The same coefficients all in Horner's form: every term but the last "leading".
+_horner = vm._polynomial(vm._EXP, leading=len(vm._EXP) - 1)
 
 
 def _chain(polynomial):

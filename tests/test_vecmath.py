@@ -178,7 +178,10 @@ def test_polynomial_coefficients_match_the_series():
 
 
 def _polynomial_loop(polynomial):
-    @njit(error_model="numpy")
+    """A compiled loop over ``polynomial`` in the module's active context (IEEE or the
+    kernels' fast-math flags)."""
+
+    @njit(error_model="numpy", fastmath=FASTMATH if _active is _evaluate_fastmath else False)
     def values(x):
         out = np.empty(x.shape[0])
         for i in range(x.shape[0]):
@@ -191,7 +194,8 @@ def _polynomial_loop(polynomial):
 @pytest.mark.parametrize("leading", [0, 1, 2, 3])
 def test_a_polynomial_in_estrins_form_is_the_polynomial(leading):
     """Random coefficients of 4 to 16 terms (``leading`` of them in Horner's form) on
-    [-1, 1] against NumPy's ``polyval`` (Horner's form, in long double), to round-off;
+    [-1, 1], in a loop compiled with and without fast-math, against NumPy's ``polyval``
+    (Horner's form, in long double), to round-off;
     more than 16 terms are refused (the form names powers up to ``x^8``)."""
     rng = np.random.default_rng(leading)
     x = np.linspace(-1.0, 1.0, 101)
