@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.integrate import quad_vec
+from scipy.linalg import expm
 from scipy.signal import welch
 
+from carrier_landing.environment import lti
 from carrier_landing.environment.deck import DeckHeaveModel, simulate_deck
 from carrier_landing.environment.lti import discretize_exact, stationary_covariance
 
@@ -46,6 +48,42 @@ def test_exact_discretisation_matches_the_closed_form_and_the_integral(dt):
 
     q_ref, _ = quad_vec(integrand, 0.0, dt, epsabs=1e-15, epsrel=1e-12)
     np.testing.assert_allclose(q_d, q_ref, rtol=1e-9, atol=1e-15)
+
+
+def test_each_system_is_discretised_once_and_every_call_gets_new_arrays(monkeypatch):
+    """The discretisation is computed once per ``(A, B, dt)`` (its ``expm`` wakes
+    OpenBLAS's threads, which then spin beside a second process), keyed by every input,
+    and every call gets arrays of its own: a caller writing into one changes no other."""
+    calls = []
+
+    def counted(m):
+        calls.append(m.copy())
+        return expm(m)
+
+    monkeypatch.setattr(lti, "expm", counted)
+    lti._discretized.cache_clear()
+    a, b = DeckHeaveModel().matrices()
+    first = discretize_exact(a, b, 0.05)
+    second = discretize_exact(a.copy(), b.copy(), 0.05)
+    assert len(calls) == 1
+    for x, y in zip(first, second, strict=True):
+        assert x is not y and x.flags.writeable and x.flags.c_contiguous
+        np.testing.assert_array_equal(x, y)
+    reference = [x.copy() for x in first]
+    first[0][:] = 0.0
+    first[1][:] = 0.0
+    for x, y in zip(discretize_exact(a, b, 0.05), reference, strict=True):
+        np.testing.assert_array_equal(x, y)
+    # Every input is part of the key: Q_d scales with B B^T (2 B: 4 Q_d, the same A_d);
+    # another A or dt is the closed form's (the system of the closed form, dt = 0.3).
+    a_d, q_d = discretize_exact(a, 2.0 * b, 0.05)
+    np.testing.assert_allclose(q_d, 4.0 * reference[1], rtol=1e-12)
+    np.testing.assert_allclose(a_d, reference[0], rtol=1e-13)
+    np.testing.assert_allclose(discretize_exact(a, b, 0.3)[0], _expm_closed_form(0.3), rtol=1e-12)
+    stiffer = a.copy()
+    stiffer[1, 0] -= 0.1
+    assert not np.allclose(discretize_exact(stiffer, b, 0.05)[0], reference[0], rtol=1e-3)
+    assert len(calls) == 4
 
 
 def test_discrete_covariance_is_invariant_under_the_transition():
