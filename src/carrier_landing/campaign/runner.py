@@ -32,6 +32,7 @@ an unexpected exception becomes the status ``error`` with ``"<type>: <message>"`
 from __future__ import annotations
 
 import contextlib
+import gc
 import logging
 import os
 import sys
@@ -137,7 +138,29 @@ def run_chunk(
     for path in reversed(paths or []):
         if path not in sys.path and os.path.isdir(path):
             sys.path.insert(0, path)
-    return [run_one(scenarios[s], c, w, r, base_seed) for s, c, w, r in tasks]
+    rows = []
+    for s, c, w, r in tasks:
+        rows.append(run_one(scenarios[s], c, w, r, base_seed))
+        freeze_long_lived_objects()
+    return rows
+
+
+_frozen_pids: set[int] = set()
+
+
+def freeze_long_lived_objects() -> None:
+    """In a worker process, once (after its first run): collect, then move every object
+    alive (modules, compiled kernels, Dask's own) to the cyclic collector's permanent
+    generation (``gc.freeze``). Without it every ~8th landing met a full collection that
+    walked that whole heap (~14 ms a landing in-process, more in a worker:
+    ``docs/performance.md``). Objects created later are collected as before; a frozen
+    object is still freed when its last reference goes, only a frozen reference cycle
+    stays. The serial executor does not call it: there the process is the user's."""
+    if os.getpid() in _frozen_pids:  # the pid: a forked child starts afresh
+        return
+    gc.collect()
+    gc.freeze()
+    _frozen_pids.add(os.getpid())
 
 
 def chunks(tasks: list, size: int, tail: int = 0) -> Iterable[list]:
