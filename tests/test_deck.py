@@ -84,6 +84,20 @@ def test_each_system_is_discretised_once_and_every_call_gets_new_arrays(monkeypa
     stiffer[1, 0] -= 0.1
     assert not np.allclose(discretize_exact(stiffer, b, 0.05)[0], reference[0], rtol=1e-3)
     assert len(calls) == 4
+    # B's entries, not a summary of them: B's rows swapped (the same sum) give Q_d with
+    # its entries swapped; dt one ulp away is another system.
+    swapped = discretize_exact(a, b[::-1], 0.05)[1]
+    np.testing.assert_allclose(swapped[0, 0], discretize_exact(a, b[::-1].copy(), 0.05)[1][0, 0])
+    assert not np.allclose(swapped, reference[1], rtol=1e-6)
+    assert len(calls) == 5
+    discretize_exact(a, b, np.nextafter(0.05, 1.0))
+    assert len(calls) == 6
+    # A run discretises two systems (the sea and the deck filter's model) again and again:
+    # both stay cached.
+    for _ in range(3):
+        discretize_exact(a, b, 0.05)
+        discretize_exact(stiffer, b, 0.05)
+    assert len(calls) == 6
 
 
 def test_discrete_covariance_is_invariant_under_the_transition():

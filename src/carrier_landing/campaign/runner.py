@@ -155,7 +155,9 @@ def freeze_long_lived_objects() -> None:
     walked that whole heap (~14 ms a landing in-process, more in a worker:
     ``docs/performance.md``). Objects created later are collected as before; a frozen
     object is still freed when its last reference goes, only a frozen reference cycle
-    stays. The serial executor does not call it: there the process is the user's."""
+    stays. The serial executor does not call it: there the process is the user's (as it
+    is for a cluster of workers in the client's own process, ``processes=False``, which
+    would be frozen too)."""
     if os.getpid() in _frozen_pids:  # the pid: a forked child starts afresh
         return
     gc.collect()
