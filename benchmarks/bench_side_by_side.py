@@ -4,10 +4,10 @@ Each process flies ``--landings`` campaign runs (``campaign.runner.run_one``, th
 scenario, ``capf-improved``, moderate wind) after one to warm up, and prints the median and
 mean time of a landing and the time Python's cyclic collector took per landing (gc
 callbacks). The script runs one such process alone, then two at once (the two cores of a
-2-worker campaign, or of two pytest-xdist workers), then one with ``gc.freeze()`` after
-its warm-up (what a campaign worker does after its first run). A process that wastes the
-other core (spinning threads) shows as the side-by-side median above the one alone
-(``docs/performance.md``, eleventh session of issue 13).
+2-worker campaign, or of two pytest-xdist workers), then one that freezes its heap after
+its warm-up (``campaign.runner.freeze_long_lived_objects``, as a campaign worker does). A
+process that wastes the other core (spinning threads) shows as the side-by-side median
+above the one alone (``docs/performance.md``, eleventh session of issue 13).
 
 Run: ``.venv/bin/python benchmarks/bench_side_by_side.py [--landings 12]``
 """
@@ -24,14 +24,13 @@ import numpy as np
 
 
 def fly(landings: int, offset: int, freeze: bool) -> str:
-    from carrier_landing.campaign.runner import run_one
+    from carrier_landing.campaign.runner import freeze_long_lived_objects, run_one
     from carrier_landing.config import ScenarioConfig
 
     data = ScenarioConfig().model_dump(mode="json")
     run_one(data, "capf-improved", "moderate", 0, 1)  # compile or load the kernels
     if freeze:
-        gc.collect()
-        gc.freeze()
+        freeze_long_lived_objects()  # what a campaign worker does after its first run
     spent = {"gc": 0.0, "start": 0.0}
 
     def timed(phase, _info):
