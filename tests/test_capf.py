@@ -293,6 +293,20 @@ def test_infeasible_everything_falls_back_to_previous_control():
     u, info = c.step(observe(x0, np.zeros(9)))
     assert info["fallback"] == 1.0
     np.testing.assert_array_equal(u, TRIM.control())
+    assert info["hard_violation"] == 0.0
+
+
+@pytest.mark.parametrize("improved", [True, False])
+def test_a_fallback_reports_how_far_the_last_control_lies_outside_the_box(improved):
+    """A fallback returns the last control; where that lies above the elevator's box (an
+    observation may say anything), ``hard_violation`` is its excess, by hand."""
+    x0 = start_state()
+    x0[2] = np.nan
+    c = make_controller(32, 0.02, 0.5, improved=improved)
+    last = np.array([LIMITS.delta_e_max + 0.03, TRIM.delta_t])
+    u, info = c.step(observe(x0, np.zeros(9), last))
+    assert info["fallback"] == 1.0
+    assert info["hard_violation"] == pytest.approx(0.03, rel=1e-9)
 
 
 def _narrow_box_controller(n, temperature, threshold, seed=3):

@@ -84,7 +84,7 @@ def test_controller_interface_and_info_names():
     assert c.horizon == 8
     _, info = c.step(observe(start_state(), np.zeros(9)))
     assert tuple(info) == c.info_names
-    assert c.info_names == (*INFO_NAMES, "hard_violation", "solve_time_s")
+    assert c.info_names == (*INFO_NAMES, "solve_time_s") and INFO_NAMES[-1] == "hard_violation"
     assert info["temperature"] == 1e9 and info["fallback"] == 0.0
     assert info["num_resamples"] == 0 and info["distinct_first_moves"] == 32
     assert info["ess_first_moves"] == pytest.approx(32, rel=1e-3)

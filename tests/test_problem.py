@@ -222,7 +222,8 @@ def test_input_margins_values():
     )
 )
 def test_the_compiled_violation_is_the_largest_margin_above_round_off(values):
-    """``control_violation_compiled`` (what the loop and the CAPF call every step) against
+    """``control_violation_compiled`` (the check the loop and the CAPF's kernel compile in)
+    against
     the margins' own maximum: the largest positive margin, 0 below round-off, NaN margins
     (a non-finite command) left out."""
     de, dt, pe, pt = values

@@ -11,9 +11,12 @@ of white noise.
 from __future__ import annotations
 
 import math
+import pickle
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from carrier_landing.config import ScenarioConfig, with_overrides
 from carrier_landing.errors import ConfigError
@@ -22,6 +25,7 @@ from carrier_landing.simulation.sensors import (
     AirDataParams,
     AirDataWind,
     Sensors,
+    measured_state,
     second_order_transition,
 )
 from carrier_landing.simulation.setup import build_run
@@ -31,7 +35,7 @@ DT = 0.02
 # A trimmed-like state in a 10 m/s headwind with 1.5 m/s of updraft.
 STATE = np.array([-1000.0, 60.0, 69.0, 3.0, math.radians(-2.0), 0.0])
 WIND = (-10.0, 1.5)
-STD = (0.02, 0.02, 0.05, 0.05, 0.001, 0.005)
+STD = np.array([0.02, 0.02, 0.05, 0.05, 0.001, 0.005])
 
 
 def geometry_wind(x_dot, h_dot, airspeed, alpha, theta):
@@ -230,3 +234,50 @@ def test_a_bad_wind_choice_is_a_clear_error():
         with_overrides(ScenarioConfig(), {"sensors.wind": "perfect"})
     message = str(info.value)
     assert "sensors.wind" in message and "perfect" in message and "air-data" in message
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.floats(-1e4, 1e4), min_size=24, max_size=24),
+    st.floats(0.0, 10.0),
+)
+def test_the_measured_state_has_the_bits_of_the_array_expression(values, scale):
+    """The compiled measurement (one call a step) against ``state + bias + scale * std *
+    noise`` evaluated by NumPy: the same bits, for any bias, scale and standard deviations
+    (a fused multiply-add or another order of the sums would move the last bit)."""
+    state, bias, std, noise = (np.array(values[i : i + 6]) for i in range(0, 24, 6))
+    s = Sensors(np.random.default_rng(0), np.abs(std), 0.05, 0.2, state_bias=bias,
+                noise_scale=scale)  # fmt: skip
+    expected = state + bias + scale * np.abs(std) * noise
+    got = measured_state(state, s.state_bias, s.noise_scale, s.state_noise_std, noise)
+    assert got.tobytes() == expected.tobytes()
+    normals = np.random.default_rng(0).standard_normal(6)
+    assert s.state(state).tobytes() == (state + bias + scale * np.abs(std) * normals).tobytes()
+
+
+def test_the_state_sensors_take_any_six_floats_and_refuse_other_shapes():
+    """A list, a strided view or an integer array of six is measured as its float values;
+    another length is refused with the shape named; the bias and standard deviations are
+    fixed when built (read-only) and must hold six values."""
+    s = Sensors(np.random.default_rng(3), STD, 0.05, 0.2)
+    normals = np.random.default_rng(3).standard_normal(12)
+    wide = np.arange(12.0)[::2]  # a strided view of six
+    np.testing.assert_array_equal(s.state([0, 2, 4, 6, 8, 10]), wide + STD * normals[:6])
+    np.testing.assert_array_equal(s.state(wide), wide + STD * normals[6:])
+    with pytest.raises(ValueError, match=r"6 state components; got shape \(5,\)"):
+        s.state(np.zeros(5))
+    with pytest.raises(ValueError):
+        s.state_bias[0] = 1.0
+    with pytest.raises(ValueError, match=r"state_bias must hold 6 values .* shape \(3,\)"):
+        Sensors(np.random.default_rng(3), STD, 0.05, 0.2, state_bias=(0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match=r"state_noise_std must hold 6 values"):
+        Sensors(np.random.default_rng(3), STD[:4], 0.05, 0.2)
+
+
+def test_state_sensors_pickle_and_go_on_with_the_same_noise():
+    """A pickled copy (its compiled call resolved again) measures what the original does."""
+    s = Sensors(np.random.default_rng(5), STD, 0.05, 0.2, state_bias=np.full(6, 0.1))
+    s.state(np.zeros(6))
+    copy = pickle.loads(pickle.dumps(s))
+    x = np.linspace(1.0, 6.0, 6)
+    np.testing.assert_array_equal(copy.state(x), s.state(x))

@@ -57,7 +57,7 @@ from carrier_landing.control.capf_types import (
     allocate_workspace,
 )
 from carrier_landing.control.interface import Observation, copy_observation
-from carrier_landing.control.problem import control_violation_compiled, project_control
+from carrier_landing.control.problem import project_control
 from carrier_landing.control.rollout import check_paired_state_barrier, paired_state_barrier_exact
 
 __all__ = [
@@ -72,8 +72,8 @@ __all__ = [
 
 # Threads pay off only for large particle sets (a parallel region costs ~10 us).
 PARALLEL_MIN_PARTICLES = 128
-# The kernel's diagnostics, then the two the controller adds.
-CONTROLLER_INFO_NAMES = (*INFO_NAMES, "hard_violation", "solve_time_s")
+# The kernel's diagnostics (the hard-limit excess the last of them), then the step's time.
+CONTROLLER_INFO_NAMES = (*INFO_NAMES, "solve_time_s")
 
 
 def build_capf_settings(
@@ -149,7 +149,7 @@ class CapfController(CompiledCalls):
 
     name = "capf"
     info_names = CONTROLLER_INFO_NAMES
-    _compiled_calls = ("_kernel", "_violation")  # pickles without them (compiled.CompiledCalls)
+    _compiled_calls = ("_kernel",)  # pickles without it (compiled.CompiledCalls)
 
     def __init__(
         self,
@@ -213,7 +213,6 @@ class CapfController(CompiledCalls):
         capf_kernel(scratch, p, self.aircraft, inputs, allocate_workspace(2, 1))
         # Called without the dispatcher's type resolution of the NamedTuples (~10 us).
         self._kernel = entry_point(capf_kernel, scratch, p, self.aircraft, inputs, self.workspace)
-        self._violation = entry_point(control_violation_compiled, 0.0, 0.0, 0.0, 0.0, p)
 
     def reset(self, initial_control: np.ndarray) -> None:
         """Start a run: the temperature goes back to its initial value (the previous
@@ -250,13 +249,14 @@ class CapfController(CompiledCalls):
         ws = self.workspace
         self._kernel(self.settings, self.problem, self.aircraft, inputs, ws)
         ue, ut = ws.control.tolist()
-        info = dict(zip(INFO_NAMES, ws.info.tolist(), strict=True))
-        pe, pt = self._last_control.tolist()
+        # Not strict (0.3 us): the workspace's info holds NUM_INFO values by construction.
+        info = dict(zip(INFO_NAMES, ws.info.tolist(), strict=False))
         # The traditional method handles the input limits softly, so its estimate may leave
         # them; what it returns is saturated to the hard limits (the amount it exceeded them
-        # by is kept in ``info`` and reported as the method's hard-constraint violation).
-        info["hard_violation"] = self._violation(ue, ut, pe, pt, self.problem)
+        # by, the kernel's ``hard_violation``, is reported as the method's hard-constraint
+        # violation).
         if self._soft_inputs:
+            pe, pt = self._last_control.tolist()
             ue, ut = project_control(ue, ut, pe, pt, self.problem)
         if self.target_ess_fraction is not None and info["fallback"] == 0.0:
             fraction = info["ess_first_moves"] / self.settings.num_particles

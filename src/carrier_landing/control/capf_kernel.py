@@ -26,7 +26,8 @@ The virtual estimation problem and the readings of the paper chosen here are sta
    identical states enter its sums);
 5. the control is the smoothed mean of the first moves (Eq. 29) or the best one, and the
    diagnostics into ``workspace.info`` at the indices of
-   :data:`~carrier_landing.control.capf_types.INFO`.
+   :data:`~carrier_landing.control.capf_types.INFO` (with the control's excess over the
+   hard input limits, which the controller reports).
 
 If every particle's weight is zero or non-finite the kernel returns the last control and
 sets ``fallback``. Everything the kernel touches is passed in (:mod:`.capf_types`): the
@@ -53,7 +54,7 @@ from carrier_landing.control.capf_types import (
     RESAMPLING_SYSTEMATIC,
     SMOOTHER_GENEALOGY,
 )
-from carrier_landing.control.problem import project_control, state_margins
+from carrier_landing.control.problem import control_violation, project_control, state_margins
 from carrier_landing.smc import (
     effective_sample_size,
     multinomial_resample,
@@ -98,6 +99,7 @@ def capf_kernel(settings, problem, aircraft, inputs, workspace):
             ws.info[:] = 0.0
             ws.info[INFO.temperature] = inputs.temperature
             ws.info[INFO.fallback] = 1.0
+            ws.info[INFO.hard_violation] = _violation(problem, inputs, ws)
             return
         ess = effective_sample_size(ws.scratch)
         if ess < ess_min:
@@ -257,3 +259,11 @@ def _write_diagnostics(s, problem, inputs, ws, ess_min, num_resamples):
     info[INFO.max_state_margin] = worst
     info[INFO.temperature] = inputs.temperature
     info[INFO.fallback] = 0.0
+    info[INFO.hard_violation] = _violation(problem, inputs, ws)
+
+
+@register_jitable(**INLINE_OPTIONS)
+def _violation(problem, inputs, ws):
+    """How far ``ws.control`` exceeds the hard input limits after the last control."""
+    u_prev = inputs.last_control
+    return control_violation(ws.control[0], ws.control[1], u_prev[0], u_prev[1], problem)

@@ -83,6 +83,10 @@ class InfoIndex(NamedTuple):
             (positive: violated).
         temperature: the ``lambda`` of this solve.
         fallback: 1.0 when every weight vanished and the last control was returned.
+        hard_violation: the largest excess of the returned control over the hard input
+            limits after ``last_control`` (``problem.control_violation``; 0 with hard
+            inputs, where the control is projected; the traditional CAPF's soft estimate
+            may exceed them, and its controller saturates it).
     """
 
     ess_first_moves: int
@@ -94,6 +98,7 @@ class InfoIndex(NamedTuple):
     max_state_margin: int
     temperature: int
     fallback: int
+    hard_violation: int
 
 
 INFO = InfoIndex(*range(len(InfoIndex._fields)))

@@ -233,9 +233,10 @@ ROUND_OFF = 1e-12
 def control_violation(delta_e, delta_t, previous_delta_e, previous_delta_t, problem):
     """Largest violation of the hard input constraints by ``delta_e, delta_t`` after
     ``previous_delta_e, previous_delta_t`` (0 when all hold, up to :data:`ROUND_OFF`; a
-    NaN margin counts as holding). The CAPF calls it compiled every step
-    (:data:`control_violation_compiled`), the loop inside its own compiled limits
-    (:func:`carrier_landing.simulation.actuators.limit_command`)."""
+    NaN margin counts as holding). The CAPF's kernel computes it for the control it returns,
+    the loop inside its own compiled limits
+    (:func:`carrier_landing.simulation.actuators.limit_command`);
+    :data:`control_violation_compiled` is the compiled check on its own."""
     worst = 0.0
     for g in input_margins((delta_e, delta_t), (previous_delta_e, previous_delta_t), problem):
         if g > worst:

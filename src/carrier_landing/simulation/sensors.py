@@ -33,12 +33,24 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from carrier_landing.aircraft.model import air_data, body_to_inertial, inertial_velocity
 from carrier_landing.aircraft.state import THETA
+from carrier_landing.compiled import CompiledCalls, entry_point
 from carrier_landing.environment.streams import BufferedNormals
 
 WIND_CHOICES = ("true", "air-data", "steady", "none")
+
+
+def _fixed_six(name: str, values) -> np.ndarray:
+    """``values`` as a new read-only float array of the 6 state components."""
+    array = np.array(values, dtype=float)
+    if array.shape != (6,):
+        raise ValueError(f"sensors.{name} must hold 6 values (x, h, u, w, theta, q); got "
+                         f"shape {array.shape}")  # fmt: skip
+    array.setflags(write=False)
+    return array
 
 
 class AirDataParams(NamedTuple):
@@ -145,7 +157,18 @@ class AirDataWind:
         return float(self.filtered[0]), float(self.filtered[1])
 
 
-class Sensors:
+@njit(cache=True, error_model="numpy")
+def measured_state(state, bias, scale, std, noise):
+    """``state + bias + scale * std * noise`` in NumPy's order of operations and without
+    fused multiply-adds, so the same bits as that array expression (one compiled call in
+    place of its four array operations, ~1 us each here)."""
+    out = np.empty(state.shape[0])
+    for i in range(state.shape[0]):
+        out[i] = state[i] + bias[i] + scale * std[i] * noise[i]
+    return out
+
+
+class Sensors(CompiledCalls):
     """Noisy measurements drawn from one generator (through
     :class:`~carrier_landing.environment.streams.BufferedNormals`: in blocks, the same
     numbers as one draw per measurement).
@@ -180,14 +203,34 @@ class Sensors:
             raise ValueError("sensors.wind = 'air-data' needs an AirDataWind estimator")
         self.rng = rng
         self._normals = BufferedNormals(rng)  # every draw of the sensors, in order
-        self.state_noise_std = np.asarray(state_noise_std, dtype=float)
+        self._std = _fixed_six("state_noise_std", state_noise_std)
         self.deck_noise_std_m = float(deck_noise_std_m)
         self.wind_noise_std_mps = float(wind_noise_std_mps)
-        self.state_bias = np.asarray(state_bias, dtype=float)
+        self._bias = _fixed_six("state_bias", state_bias)
         self.noise_scale = float(noise_scale)
         self.wind_mode = wind_mode
         self.air_data_wind = air_data_wind
         self.steady_wind_x_mps = float(steady_wind_x_mps)
+        self._resolve_calls()
+
+    _compiled_calls = ("_measure",)
+
+    def _resolve_calls(self) -> None:
+        """:func:`measured_state` for the types of every call (compiled.entry_point): the
+        loop's state, this object's read-only arrays and a read-only take of normals."""
+        noise = np.zeros(6)
+        noise.setflags(write=False)
+        self._measure = entry_point(measured_state, np.zeros(6), self._bias, 1.0, self._std, noise)
+
+    @property
+    def state_noise_std(self) -> np.ndarray:
+        """Standard deviations of the state noise (read-only, fixed when built)."""
+        return self._std
+
+    @property
+    def state_bias(self) -> np.ndarray:
+        """The bias added to the measured state (read-only, fixed when built)."""
+        return self._bias
 
     def deck_series(self, heave: np.ndarray) -> np.ndarray:
         """Measurements of a series of heave values (the ship watched before the approach)."""
@@ -197,8 +240,11 @@ class Sensors:
         return heave_m + self.deck_noise_std_m * self._normals.take_one()
 
     def state(self, state: np.ndarray) -> np.ndarray:
-        noise = self._normals.take(6)
-        return state + self.state_bias + self.noise_scale * self.state_noise_std * noise
+        """The measured state: ``state + bias + noise_scale * std * N(0, 1)`` (a new array)."""
+        state = np.ascontiguousarray(state, dtype=float)
+        if state.shape != (6,):
+            raise ValueError(f"state must hold the 6 state components; got shape {state.shape}")
+        return self._measure(state, self._bias, self.noise_scale, self._std, self._normals.take(6))
 
     def wind(self, wind_x_mps: float, wind_h_mps: float) -> tuple[float, float]:
         """The ``true`` choice: the true wind plus noise (draws the wind slot)."""
