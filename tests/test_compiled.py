@@ -48,15 +48,17 @@ def test_the_entry_point_runs_nothing_and_then_computes_what_the_dispatcher_does
 
 
 def test_a_runs_per_step_kernels_are_called_without_the_dispatcher():
-    """The environment's step, the deck filter's update and prediction, the loop's true air
-    data and plant step and the CAPF kernel: compiled entries, not dispatchers (a dispatcher
-    resolves its NamedTuple arguments' types at every call, a few microseconds each)."""
+    """The environment's step, the deck filter's update and prediction, the state sensors,
+    the loop's true air data and plant step and the CAPF kernel: compiled entries, not
+    dispatchers (a dispatcher resolves its NamedTuple arguments' types at every call, a few
+    microseconds each)."""
     run = build_run(cl.ScenarioConfig(), 3, "capf-improved")
     flight = Flight(run)
     calls = {
         "environment step": run.environment._step,
         "deck filter update": run.predictor._update,
         "deck filter prediction": run.predictor._predict,
+        "state sensors": run.sensors._measure,
         "true air data": flight._air_data,
         "plant step": flight._rk4,
         "CAPF kernel": run.controller._kernel,
@@ -185,8 +187,8 @@ class _Spy:
 
 def test_the_loop_steps_through_the_compiled_entries():
     """Over 5 steps, each per-step entry is called (the loop does not go back to the
-    dispatchers): the environment, the deck filter, the true air data, the plant, the
-    limits, the CAPF or MPPI kernel and the CAPF's violation check."""
+    dispatchers): the environment, the deck filter, the state sensors, the true air data,
+    the plant, the limits and the CAPF or MPPI kernel."""
     for name in ("capf-improved", "mppi"):
         run = build_run(cl.ScenarioConfig(), 3, name)
         flight = Flight(run)
@@ -194,13 +196,12 @@ def test_the_loop_steps_through_the_compiled_entries():
             "environment step": (run.environment, "_step"),
             "deck filter update": (run.predictor, "_update"),
             "deck filter prediction": (run.predictor, "_predict"),
+            "state sensors": (run.sensors, "_measure"),
             "true air data": (flight, "_air_data"),
             "plant step": (flight, "_rk4"),
             "limits and violation": (flight, "_limit"),
             "kernel": (run.controller, "_kernel"),
         }
-        if name == "capf-improved":
-            spies["controller's violation"] = (run.controller, "_violation")
         for owner, attribute in spies.values():
             setattr(owner, attribute, _Spy(getattr(owner, attribute)))
         run.controller.reset(flight.applied.copy())

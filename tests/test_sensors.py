@@ -275,9 +275,12 @@ def test_the_state_sensors_take_any_six_floats_and_refuse_other_shapes():
 
 
 def test_state_sensors_pickle_and_go_on_with_the_same_noise():
-    """A pickled copy (its compiled call resolved again) measures what the original does."""
+    """A pickled copy (its compiled call resolved again, to the original's) measures what
+    the original does, and its bias and standard deviations are read-only again."""
     s = Sensors(np.random.default_rng(5), STD, 0.05, 0.2, state_bias=np.full(6, 0.1))
     s.state(np.zeros(6))
     copy = pickle.loads(pickle.dumps(s))
+    assert copy._measure is s._measure
+    assert not copy.state_bias.flags.writeable and not copy.state_noise_std.flags.writeable
     x = np.linspace(1.0, 6.0, 6)
     np.testing.assert_array_equal(copy.state(x), s.state(x))

@@ -216,11 +216,15 @@ class Sensors(CompiledCalls):
     _compiled_calls = ("_measure",)
 
     def _resolve_calls(self) -> None:
-        """:func:`measured_state` for the types of every call (compiled.entry_point): the
-        loop's state, this object's read-only arrays and a read-only take of normals."""
-        noise = np.zeros(6)
-        noise.setflags(write=False)
-        self._measure = entry_point(measured_state, np.zeros(6), self._bias, 1.0, self._std, noise)
+        """:func:`measured_state` for the types of every call (compiled.entry_point): a
+        float state, this object's read-only arrays and a read-only take of normals."""
+        fixed = _fixed_six("example", np.zeros(6))
+        self._measure = entry_point(measured_state, np.zeros(6), fixed, 1.0, fixed, fixed)
+
+    def __setstate__(self, state: dict) -> None:
+        for name in ("_bias", "_std"):  # a pickle gives the arrays back writeable
+            state[name].setflags(write=False)
+        super().__setstate__(state)
 
     @property
     def state_noise_std(self) -> np.ndarray:
