@@ -120,3 +120,39 @@ def test_the_traditional_method_reports_how_far_its_estimate_left_the_hard_limit
     assert info["hard_violation"] == pytest.approx(excess, rel=1e-12)
     lo_e, hi_e = max(p.delta_e_min, last[0] - p.delta_e_step_max), p.delta_e_max
     assert control[0] == min(max(ue, lo_e), hi_e) == hi_e
+
+
+def test_the_hard_violation_is_the_increment_excess_where_that_is_the_largest():
+    """With an elevator increment limit of 1e-4 rad the traditional estimate leaves the
+    increment set by more than the box: ``hard_violation`` is that increment excess, worked
+    out by hand from the estimate and the last control (a kernel that measured the
+    increment from the wrong previous control reports another number)."""
+    p = PROBLEM._replace(delta_e_step_max=1e-4)
+    c = make_controller(200, 0.02, 1.0, improved=False, seed=4, problem=p)
+    last = np.array([PROBLEM.delta_e_trim, PROBLEM.delta_t_trim])
+    _, info = c.step(observe(start_state(), np.zeros(9), last))
+    ue, ut = c.workspace.control
+    box = max(ue - p.delta_e_max, p.delta_e_min - ue, ut - p.delta_t_max, p.delta_t_min - ut)
+    increment = max(abs(ue - last[0]) - p.delta_e_step_max, abs(ut - last[1]) - p.delta_t_step_max)
+    assert increment > max(box, 0.0) + 1e-6
+    assert info["hard_violation"] == pytest.approx(increment, rel=1e-12)
+
+
+def test_a_controller_pickled_with_fewer_diagnostics_loads_with_room_for_all():
+    """A controller pickled when the kernel wrote fewer diagnostics (no ``hard_violation``)
+    loads with an info array of every one (the kernel does not check its bounds), and
+    steps as a new controller does."""
+    c = make_controller(16, 0.02, 1.0, seed=3)
+    state = c.__getstate__()
+    state["workspace"] = state["workspace"]._replace(info=np.zeros(len(INFO_NAMES) - 1))
+    old = CapfController.__new__(CapfController)
+    old.__setstate__(state)
+    assert old.workspace.info.shape == (len(INFO_NAMES),)
+    fresh = make_controller(16, 0.02, 1.0, seed=3)
+    obs = observe(start_state(), np.zeros(9))
+    u_old, info_old = old.step(obs)
+    u_new, info_new = fresh.step(obs)
+    np.testing.assert_array_equal(u_old, u_new)
+    assert {k: v for k, v in info_old.items() if k != "solve_time_s"} == {
+        k: v for k, v in info_new.items() if k != "solve_time_s"
+    }

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import pickle
+from copy import deepcopy
 
 import numpy as np
 import pytest
@@ -284,3 +285,30 @@ def test_state_sensors_pickle_and_go_on_with_the_same_noise():
     assert not copy.state_bias.flags.writeable and not copy.state_noise_std.flags.writeable
     x = np.linspace(1.0, 6.0, 6)
     np.testing.assert_array_equal(copy.state(x), s.state(x))
+
+
+def test_a_deep_copy_keeps_the_sensors_arrays_read_only():
+    """``copy.deepcopy`` of a read-only array is writeable: the sensors' copy sets the flags
+    again, so that a write into its bias fails as it does on the original."""
+    s = Sensors(np.random.default_rng(5), STD, 0.05, 0.2, state_bias=np.full(6, 0.1))
+    copy = deepcopy(s)
+    assert not copy.state_bias.flags.writeable and not copy.state_noise_std.flags.writeable
+    with pytest.raises(ValueError):
+        copy.state_bias[0] = 99.0
+    x = np.linspace(1.0, 6.0, 6)
+    np.testing.assert_array_equal(copy.state(x), s.state(x))
+
+
+def test_sensors_pickled_with_public_arrays_load_and_measure_the_same():
+    """A sensors object pickled before its bias and standard deviations became read-only
+    properties (they were the attributes ``state_bias`` and ``state_noise_std``) loads
+    with them in their new place, read-only, and measures what the original does."""
+    s = Sensors(np.random.default_rng(6), STD, 0.05, 0.2, state_bias=np.full(6, -0.2))
+    state = s.__getstate__()
+    state["state_bias"] = np.array(state.pop("_bias"))  # the earlier layout, writeable
+    state["state_noise_std"] = np.array(state.pop("_std"))
+    old = Sensors.__new__(Sensors)
+    old.__setstate__(pickle.loads(pickle.dumps(state)))
+    assert not old.state_bias.flags.writeable
+    x = np.linspace(1.0, 6.0, 6)
+    np.testing.assert_array_equal(old.state(x), s.state(x))

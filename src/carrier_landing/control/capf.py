@@ -47,6 +47,7 @@ from carrier_landing.control.capf_types import (
     INFO_NAMES,
     INPUTS_HARD,
     INPUTS_SOFT,
+    NUM_INFO,
     OUTPUTS,
     PRIOR_INCREMENTAL,
     PRIOR_TRIM,
@@ -191,6 +192,12 @@ class CapfController(CompiledCalls):
         self.workspace = allocate_workspace(n, h)
         self._soft_inputs = settings.input_constraints == INPUTS_SOFT
         self._resolve_calls()
+
+    def __setstate__(self, state: dict) -> None:
+        workspace = state["workspace"]
+        if workspace.info.shape != (NUM_INFO,):  # pickled before the kernel had NUM_INFO
+            state = {**state, "workspace": workspace._replace(info=np.zeros(NUM_INFO))}
+        super().__setstate__(state)
 
     def _resolve_calls(self) -> None:
         """Run the kernel once on a scratch two-particle, one-step solve: the argument
