@@ -29,14 +29,23 @@ from carrier_landing.control.capf import CapfController  # noqa: E402
 from carrier_landing.control.capf_types import whole_lane_blocks  # noqa: E402
 
 
-def _captured_solve():
-    """The kernel's arguments of a real step (the lanes hold its last stage)."""
+def captured_arguments():
+    """The kernel's arguments of a real step (settings, problem, aircraft, inputs, workspace)."""
     captured = {}
     step = CapfController.step
 
     def grab(self, observation):
-        captured["args"] = (self.settings, self.problem, self.aircraft, self.workspace)
-        return step(self, observation)
+        kernel = self._kernel
+
+        def keep(*args):
+            captured["args"] = args
+            return kernel(*args)
+
+        self._kernel = keep
+        try:
+            return step(self, observation)
+        finally:
+            self._kernel = kernel
 
     CapfController.step = grab
     try:
@@ -44,6 +53,13 @@ def _captured_solve():
     finally:
         CapfController.step = step
     return captured["args"]
+
+
+def _captured_solve():
+    """Settings, problem, aircraft and workspace of a real step (the lanes hold its last
+    stage)."""
+    s, problem, aircraft, _, ws = captured_arguments()
+    return s, problem, aircraft, ws
 
 
 @njit(fastmath=cs.FASTMATH, error_model="numpy")

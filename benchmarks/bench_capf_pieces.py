@@ -14,7 +14,6 @@ Run: ``.venv/bin/python benchmarks/bench_capf_pieces.py``
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -22,11 +21,10 @@ from numba import njit
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-import bench_capf  # noqa: E402
+from bench_capf_passes import _best_us, captured_arguments  # noqa: E402
 from carrier_landing import smc  # noqa: E402
 from carrier_landing.control import capf_kernel as ck  # noqa: E402
 from carrier_landing.control import capf_stage as cs  # noqa: E402
-from carrier_landing.control.capf import CapfController  # noqa: E402
 from carrier_landing.control.capf_types import whole_lane_blocks  # noqa: E402
 
 PIECES = (
@@ -39,32 +37,6 @@ PIECES = (
     "resampling bookkeeping",
     "smoothing, control, diagnostics",
 )
-
-
-def _captured_arguments():
-    """The kernel's arguments of a real step (settings, problem, aircraft, inputs, workspace)."""
-    captured = {}
-    step = CapfController.step
-
-    def grab(self, observation):
-        kernel = self._kernel
-
-        def keep(*args):
-            captured["args"] = args
-            return kernel(*args)
-
-        self._kernel = keep
-        try:
-            return step(self, observation)
-        finally:
-            self._kernel = kernel
-
-    CapfController.step = grab
-    try:
-        bench_capf._time_case("capf-improved", 50, 8, "genealogy", 5)
-    finally:
-        CapfController.step = step
-    return captured["args"]
 
 
 @njit(fastmath=cs.FASTMATH, error_model="numpy")
@@ -110,18 +82,8 @@ def _kernels(s, problem, aircraft, inputs, ws, reps):
         ck.capf_kernel(s, problem, aircraft, inputs, ws)
 
 
-def _best_us(call, reps=2000, rounds=7):
-    call(1)
-    best = np.inf
-    for _ in range(rounds):
-        start = time.perf_counter()
-        call(reps)
-        best = min(best, (time.perf_counter() - start) / reps * 1e6)
-    return best
-
-
 def main() -> None:
-    args = _captured_arguments()
+    args = captured_arguments()
     s = args[0]
     if s.control_horizon != 1 or not s.held_importance_sampling or np.any(args[3].jitter):
         raise SystemExit("the copy of the stage loop assumes H_c = 1, no jitter, held IS")
