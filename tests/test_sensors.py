@@ -261,12 +261,14 @@ def test_the_state_sensors_take_any_six_floats_and_refuse_other_shapes():
     another length is refused with the shape named; the bias and standard deviations are
     fixed when built (read-only) and must hold six values."""
     s = Sensors(np.random.default_rng(3), STD, 0.05, 0.2)
-    normals = np.random.default_rng(3).standard_normal(12)
+    normals = np.random.default_rng(3).standard_normal(18)
     wide = np.arange(12.0)[::2]  # a strided view of six
     np.testing.assert_array_equal(s.state([0, 2, 4, 6, 8, 10]), wide + STD * normals[:6])
-    np.testing.assert_array_equal(s.state(wide), wide + STD * normals[6:])
+    np.testing.assert_array_equal(s.state(wide), wide + STD * normals[6:12])
     with pytest.raises(ValueError, match=r"6 state components; got shape \(5,\)"):
         s.state(np.zeros(5))
+    # A refused call draws nothing: the next measurement takes the next six normals.
+    np.testing.assert_array_equal(s.state(wide), wide + STD * normals[12:])
     with pytest.raises(ValueError):
         s.state_bias[0] = 1.0
     with pytest.raises(ValueError, match=r"state_bias must hold 6 values .* shape \(3,\)"):
