@@ -41,7 +41,10 @@ class CompiledCalls:
     """A mixin for objects that keep entry points in attributes: the names listed in
     ``_compiled_calls`` are left out of a pickle (a compiled function cannot be pickled) and
     resolved again by the class's ``_resolve_calls()`` when the object is unpickled, so such
-    an object pickles as it would without them; a deep copy shares them."""
+    an object pickles as it would without them; a deep copy shares them. Both an unpickled
+    object and a deep copy take their attributes through ``_loaded(state)``, where a class
+    brings the state of an earlier layout up to date or sets what a copy loses (read-only
+    flags)."""
 
     _compiled_calls: tuple[str, ...] = ()
 
@@ -56,8 +59,13 @@ class CompiledCalls:
             state.pop(name, None)
         return state
 
+    def _loaded(self, state: dict) -> dict:
+        """The attributes to take from an unpickled or deep-copied ``state`` (a new dict
+        where a class changes them; by default ``state`` as it is)."""
+        return state
+
     def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
+        self.__dict__.update(self._loaded(state))
         self._resolve_calls()
 
     def __deepcopy__(self, memo: dict):
@@ -66,7 +74,7 @@ class CompiledCalls:
         the oracle's truth preview)."""
         new = type(self).__new__(type(self))
         memo[id(self)] = new
-        new.__dict__.update(copy.deepcopy(self.__getstate__(), memo))
+        new.__dict__.update(new._loaded(copy.deepcopy(self.__getstate__(), memo)))
         for name in self._compiled_calls:
             if name in self.__dict__:
                 new.__dict__[name] = self.__dict__[name]

@@ -193,11 +193,11 @@ class CapfController(CompiledCalls):
         self._soft_inputs = settings.input_constraints == INPUTS_SOFT
         self._resolve_calls()
 
-    def __setstate__(self, state: dict) -> None:
+    def _loaded(self, state: dict) -> dict:
         workspace = state["workspace"]
         if workspace.info.shape != (NUM_INFO,):  # pickled before the kernel had NUM_INFO
             state = {**state, "workspace": workspace._replace(info=np.zeros(NUM_INFO))}
-        super().__setstate__(state)
+        return state
 
     def _resolve_calls(self) -> None:
         """Run the kernel once on a scratch two-particle, one-step solve: the argument

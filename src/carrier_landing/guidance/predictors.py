@@ -127,10 +127,10 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
             pf_predict, self.weights, self.particles, self.a_d, 1, np.empty(2)
         )
 
-    def __setstate__(self, state: dict) -> None:
+    def _loaded(self, state: dict) -> dict:
         if "log_weights" not in state:  # pickled before the filter carried its log-weights
             state = {**state, "log_weights": np.log(np.maximum(state["weights"], WEIGHT_FLOOR))}
-        super().__setstate__(state)
+        return state
 
     def update(self, observation: float | None) -> None:
         """Propagate and weight (``None``: no observation, propagate only)."""

@@ -221,19 +221,14 @@ class Sensors(CompiledCalls):
         fixed = _fixed_six("example", np.zeros(6))
         self._measure = entry_point(measured_state, np.zeros(6), fixed, 1.0, fixed, fixed)
 
-    def __setstate__(self, state: dict) -> None:
+    def _loaded(self, state: dict) -> dict:
         state = dict(state)
         for old, new in (("state_bias", "_bias"), ("state_noise_std", "_std")):
             if old in state:  # pickled before the arrays were fixed when built
                 state[new] = state.pop(old)
-            state[new] = _fixed_six(old, state[new])  # a pickle gives them back writeable
-        super().__setstate__(state)
-
-    def __deepcopy__(self, memo: dict):
-        new = super().__deepcopy__(memo)
-        for name in ("_bias", "_std"):  # a deep copy of a read-only array is writeable
-            getattr(new, name).setflags(write=False)
-        return new
+            # A pickle or a deep copy gives the arrays back writeable.
+            state[new] = _fixed_six(old, state[new])
+        return state
 
     @property
     def state_noise_std(self) -> np.ndarray:
