@@ -8,10 +8,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from numba.extending import register_jitable
 
 from carrier_landing import vecmath as vm
+from carrier_landing.kernel_cache import njit
 
 
 @register_jitable

@@ -10,10 +10,10 @@ RK4's region of accuracy (see ``tests/test_integrate.py`` and ``docs/models.md``
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from numba.extending import register_jitable
 
 from carrier_landing.aircraft.model import longitudinal_derivatives
+from carrier_landing.kernel_cache import njit
 from carrier_landing.vecmath import INLINE_OPTIONS
 
 DEFAULT_SUBSTEPS = 2

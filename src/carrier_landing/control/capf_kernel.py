@@ -42,7 +42,6 @@ stage runs as SIMD loops over the particles with :mod:`carrier_landing.vecmath`'
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from numba.extending import register_jitable
 
 from carrier_landing.control.capf_ffbsm import ffbsm_backward_step
@@ -55,6 +54,7 @@ from carrier_landing.control.capf_types import (
     SMOOTHER_GENEALOGY,
 )
 from carrier_landing.control.problem import control_violation, project_control, state_margins
+from carrier_landing.kernel_cache import njit
 from carrier_landing.smc import (
     effective_sample_size,
     multinomial_resample,

@@ -32,7 +32,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange, types
+from numba import prange, types
 from numba.extending import overload, register_jitable
 
 from carrier_landing.aircraft.integrate import rk4_tuple
@@ -54,6 +54,7 @@ from carrier_landing.control.rollout import (
     stage_transition,
     written_out,
 )
+from carrier_landing.kernel_cache import njit
 from carrier_landing.vecmath import FASTMATH, INLINE_OPTIONS, compiled_apart, wide_vectors
 
 

@@ -37,13 +37,14 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 from numba.extending import register_jitable
 
 from carrier_landing import vecmath as vm
 from carrier_landing.control.capf_types import INPUTS_HARD
 from carrier_landing.control.problem import project_control, state_margins
 from carrier_landing.control.rollout import rollout_sequence
+from carrier_landing.kernel_cache import njit
 
 # Smoothing filters of the updated sequence (MppiSettings.smoothing).
 SMOOTHING_NONE = 0

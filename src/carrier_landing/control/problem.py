@@ -37,13 +37,13 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 from numba.extending import register_jitable
 
 from carrier_landing import vecmath as vm
 from carrier_landing.aircraft.model import air_data, inertial_velocity, load_factor
 from carrier_landing.aircraft.state import DELTA_E, DELTA_T, THETA, H, Q, U, W, X
 from carrier_landing.guidance.glide_slope import glide_slope_height
+from carrier_landing.kernel_cache import njit
 from carrier_landing.vecmath import INLINE_OPTIONS
 
 NUM_STATE_MARGINS = 10

@@ -20,7 +20,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from carrier_landing.compiled import CompiledCalls, entry_point
 from carrier_landing.environment.airwake import (
@@ -37,6 +36,7 @@ from carrier_landing.environment.dryden import (
     stationary_dryden_state,
 )
 from carrier_landing.environment.streams import RunStreams
+from carrier_landing.kernel_cache import njit
 
 COLUMNS = (
     "deck_heave_m",

@@ -8,8 +8,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from carrier_landing.kernel_cache import njit
 from carrier_landing.smc import effective_sample_size, normalize_log_weights, systematic_resample
 from carrier_landing.vecmath import FASTMATH
 

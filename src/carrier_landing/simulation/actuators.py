@@ -38,10 +38,10 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 from numba.extending import register_jitable
 
 from carrier_landing.control.problem import control_violation, project_control
+from carrier_landing.kernel_cache import njit
 
 
 class ActuatorDynamics(NamedTuple):

@@ -11,7 +11,6 @@ from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
-from numba import njit
 
 from carrier_landing.aircraft.model import (
     air_data,
@@ -23,6 +22,7 @@ from carrier_landing.aircraft.state import STATE_NAMES, THETA, H, Q, X
 from carrier_landing.control.problem import state_margins
 from carrier_landing.environment.disturbances import COL
 from carrier_landing.guidance.glide_slope import glide_slope_height
+from carrier_landing.kernel_cache import njit
 
 BASE_COLUMNS = (
     "time_s",

@@ -33,12 +33,12 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from carrier_landing.aircraft.model import air_data, body_to_inertial, inertial_velocity
 from carrier_landing.aircraft.state import THETA
 from carrier_landing.compiled import CompiledCalls, entry_point
 from carrier_landing.environment.streams import BufferedNormals
+from carrier_landing.kernel_cache import njit
 
 WIND_CHOICES = ("true", "air-data", "steady", "none")
 

@@ -1,0 +1,96 @@
+"""Numba's on-disk cache of the kernels, safe when several processes fill it at once.
+
+Every ``@njit(cache=True)`` kernel of the package takes ``njit`` from this module, so the
+lock below is in place before any kernel is compiled or loaded.
+
+Numba (0.68) saves a compiled function in two steps: it reads the function's index file
+(signature -> data file), takes the first data-file number the index does not list, writes
+the index and then the data file. A load reads the index and then the data file it names.
+Nothing orders two processes doing this at once (numba/numba#4807, open since 2019):
+
+* two processes that compile *different* signatures of one function both read the same
+  index, both take data file 1, and each writes its own index. The index left on disk can
+  then name the other signature's machine code, and the next process to load that
+  signature runs code built for other argument types: a segmentation fault, or wrong
+  numbers. This is what crashed the test suite's subprocesses when its two workers shared
+  one cache, and it can meet any campaign whose Dask workers compile different variants of
+  a kernel (two controllers, hard and soft limits) on a fresh install;
+* a load between a save's index write and its data write reads a data file that is
+  missing (Numba then compiles again) or, after a source edit, still the earlier version's.
+
+:func:`install` makes each save of an index file hold an exclusive ``flock`` on a lock
+file beside it, and each load a shared one, so a save's read-choose-write sequence and a
+load's read-read pair never interleave. Where the lock cannot be taken (a read-only cache,
+a missing directory, a file system without locks) the save or load goes on without it, as
+Numba's own would; on systems without ``fcntl`` nothing is changed. The lock files stay
+beside the index files (``*.nbi.lock``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator
+
+from numba import njit
+from numba.core import caching
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX
+    fcntl = None
+
+__all__ = ["install", "lock_path", "njit"]
+
+_INSTALLED = "_carrier_landing_locked"
+
+
+def lock_path(index_path: str) -> str:
+    """The lock file that guards the index file at ``index_path``."""
+    return index_path + ".lock"
+
+
+@contextlib.contextmanager
+def _locked(index_path: str, *, exclusive: bool) -> Iterator[None]:
+    """Hold the index's lock for the block; without it where it cannot be taken."""
+    fd = None
+    try:
+        fd = os.open(lock_path(index_path), os.O_RDWR | os.O_CREAT, 0o666)
+        fcntl.flock(fd, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+    except OSError:
+        # A read-only or missing cache directory, or a file system without locks: go on
+        # as Numba does without this module.
+        if fd is not None:
+            os.close(fd)
+            fd = None
+    try:
+        yield
+    finally:
+        if fd is not None:
+            os.close(fd)  # closing the descriptor releases the lock
+
+
+def install() -> None:
+    """Guard every Numba index file's saves and loads with a lock (idempotent)."""
+    cls = caching.IndexDataCacheFile
+    if fcntl is None or getattr(cls, _INSTALLED, False):
+        return
+    save, load, flush = cls.save, cls.load, cls.flush
+
+    def locked_save(self, key, data):
+        with _locked(self._index_path, exclusive=True):
+            save(self, key, data)
+
+    def locked_load(self, key):
+        with _locked(self._index_path, exclusive=False):
+            return load(self, key)
+
+    def locked_flush(self):
+        with _locked(self._index_path, exclusive=True):
+            flush(self)
+
+    cls.save, cls.load, cls.flush = locked_save, locked_load, locked_flush
+    setattr(cls, _INSTALLED, True)
+
+
+install()
