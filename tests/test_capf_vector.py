@@ -29,8 +29,8 @@ from capf_oracles import (
     observe,
     start_state,
 )
+from carrier_landing.control.capf_forward import _CHUNK
 from carrier_landing.control.capf_stage import (
-    _CHUNK,
     FASTMATH,
     StageScales,
     _cost_lanes,

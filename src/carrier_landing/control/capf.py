@@ -56,6 +56,7 @@ from carrier_landing.control.capf_types import (
     CapfInputs,
     CapfSettings,
     allocate_workspace,
+    kernel_settings,
 )
 from carrier_landing.control.interface import Observation, copy_observation
 from carrier_landing.control.problem import project_control
@@ -150,7 +151,8 @@ class CapfController(CompiledCalls):
 
     name = "capf"
     info_names = CONTROLLER_INFO_NAMES
-    _compiled_calls = ("_kernel",)  # pickles without it (compiled.CompiledCalls)
+    # Left out of a pickle and resolved again (compiled.CompiledCalls).
+    _compiled_calls = ("_kernel", "_kernel_settings", "_resolved_for")
 
     def __init__(
         self,
@@ -174,24 +176,30 @@ class CapfController(CompiledCalls):
         self.initial_temperature = float(temperature)
         self.temperature = self.initial_temperature
         self.target_ess_fraction = target_ess_fraction
-        n, h = settings.num_particles, settings.horizon
         self.jitter = np.array(state_jitter, dtype=float)
         self._use_jitter = bool(np.any(self.jitter > 0))
-        # The kernel's inputs: copies of the observation, and the random draws, only those
-        # the solve reads, drawn in this order every step (same seed, same numbers): the
-        # moves' normals (min(H_c, H), N, 2), the jitter's (H, N, 6) if any jitter, the
-        # uniforms of the stages that may resample (R, 1) systematic or (R, N) multinomial.
-        self._state = np.zeros(6)
-        self._last_control = np.zeros(2)
-        self._deck = np.zeros(h + 1)
-        self._noise_u = np.zeros((min(settings.control_horizon, h), n, 2))
-        self._noise_x = np.zeros((h if self._use_jitter else 0, n, 6))
-        rows = resampling_stages(settings, self._use_jitter)
-        self._uniforms = np.zeros((rows, 1 if settings.resampling == RESAMPLING[
-            "systematic"] else n))  # fmt: skip
-        self.workspace = allocate_workspace(n, h)
+        self.__dict__.update(self._buffers(settings))
         self._soft_inputs = settings.input_constraints == INPUTS_SOFT
         self._resolve_calls()
+
+    def _buffers(self, settings: CapfSettings) -> dict[str, np.ndarray]:
+        """The kernel's inputs (copies of the observation, and the random draws, only those
+        the solve reads, drawn in this order every step: same seed, same numbers) and its
+        workspace, zeroed: the moves' normals ``(min(H_c, H), N, 2)``, the jitter's
+        ``(H, N, 6)`` if any jitter, the uniforms of the stages that may resample ``(R, 1)``
+        systematic or ``(R, N)`` multinomial."""
+        n, h = settings.num_particles, settings.horizon
+        rows = resampling_stages(settings, self._use_jitter)
+        systematic = settings.resampling == RESAMPLING["systematic"]
+        return {
+            "_state": np.zeros(6),
+            "_last_control": np.zeros(2),
+            "_deck": np.zeros(h + 1),
+            "_noise_u": np.zeros((min(settings.control_horizon, h), n, 2)),
+            "_noise_x": np.zeros((h if self._use_jitter else 0, n, 6)),
+            "_uniforms": np.zeros((rows, 1 if systematic else n)),
+            "workspace": allocate_workspace(n, h),
+        }
 
     def _loaded(self, state: dict) -> dict:
         workspace = state["workspace"]
@@ -199,12 +207,35 @@ class CapfController(CompiledCalls):
             state = {**state, "workspace": workspace._replace(info=np.zeros(NUM_INFO))}
         return state
 
+    def _check_sizes(self) -> None:
+        """Refuse settings whose sizes no longer fit the held arrays (the kernel does not
+        check its indices, so it would write past them)."""
+        fresh = self._buffers(self.settings)
+        workspace = fresh.pop("workspace")
+        pairs = [(name, getattr(self, name), need) for name, need in fresh.items()]
+        pairs += [
+            (f"workspace.{field}", getattr(self.workspace, field), getattr(workspace, field))
+            for field in workspace._fields
+        ]
+        for name, held, need in pairs:
+            if held.shape != need.shape:
+                raise ValueError(
+                    f"settings: sizes changed after the controller was built ({name} needs "
+                    f"shape {need.shape}, holds {held.shape}); build a new CapfController"
+                )
+
     def _resolve_calls(self) -> None:
         """Run the kernel once on a scratch two-particle, one-step solve: the argument
         types of a real solve, so the kernel is compiled (or loaded from the cache) and the
-        threads started, with no draw from ``rng`` and nothing of this controller changed."""
+        threads started, with no draw from ``rng`` and nothing of this controller changed.
+        The kernel is given the settings as their stage variant's class
+        (:func:`~carrier_landing.control.capf_types.kernel_settings`: only that variant is
+        compiled); a step after ``settings`` is assigned resolves the kernel again."""
         p = self.problem
-        scratch = self.settings._replace(num_particles=2, horizon=1, control_horizon=1)
+        self._check_sizes()
+        self._resolved_for = self.settings
+        self._kernel_settings = kernel_settings(self.settings)
+        scratch = self._kernel_settings._replace(num_particles=2, horizon=1, control_horizon=1)
         inputs = CapfInputs(
             temperature=1.0,
             state=np.array([0.0, 0.0, p.speed_ref_mps, 0.0, 0.0, 0.0]),
@@ -254,7 +285,9 @@ class CapfController(CompiledCalls):
             self.jitter,
         )
         ws = self.workspace
-        self._kernel(self.settings, self.problem, self.aircraft, inputs, ws)
+        if self.settings is not self._resolved_for:
+            self._resolve_calls()
+        self._kernel(self._kernel_settings, self.problem, self.aircraft, inputs, ws)
         ue, ut = ws.control.tolist()
         # Not strict (0.3 us): the workspace's info holds NUM_INFO values by construction.
         info = dict(zip(INFO_NAMES, ws.info.tolist(), strict=False))

@@ -45,13 +45,15 @@ import numpy as np
 from numba.extending import register_jitable
 
 from carrier_landing.control.capf_ffbsm import ffbsm_backward_step
-from carrier_landing.control.capf_stage import FASTMATH, StageScales, forward_stage
+from carrier_landing.control.capf_forward import forward_stage
+from carrier_landing.control.capf_stage import FASTMATH, StageScales
 from carrier_landing.control.capf_types import (
     INFO,
     INPUTS_HARD,
     OUTPUT_MEAN,
     RESAMPLING_SYSTEMATIC,
     SMOOTHER_GENEALOGY,
+    plain_settings,
 )
 from carrier_landing.control.problem import control_violation, project_control, state_margins
 from carrier_landing.kernel_cache import njit
@@ -77,7 +79,9 @@ def capf_kernel(settings, problem, aircraft, inputs, workspace):
         workspace: :class:`~carrier_landing.control.capf_types.CapfWorkspace` sized for
             ``settings``.
     """
-    s, ws = settings, workspace
+    # Only the forward stage takes the variant's class (capf_forward); the rest is
+    # compiled for plain CapfSettings, the same for every variant.
+    s, ws = plain_settings(settings), workspace
     n = s.num_particles
     use_jitter = False
     for d in range(6):
@@ -90,7 +94,7 @@ def capf_kernel(settings, problem, aircraft, inputs, workspace):
     ess_min = float(n)
     num_resamples = 0
     for t in range(s.horizon):
-        forward_stage(s, problem, aircraft, inputs, ws, t, scales)
+        forward_stage(settings, problem, aircraft, inputs, ws, t, scales)
         log_norm = normalize_log_weights(ws.new_log_weights, ws.scratch)
         if log_norm == -np.inf:
             # Every particle infeasible or non-finite: keep the previous control.

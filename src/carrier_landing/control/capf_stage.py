@@ -6,7 +6,8 @@ move drawn and projected, or held), the horizon step of
 :func:`~carrier_landing.control.rollout.stage_transition` (RK4 of the one model, the stage
 cost and the barrier penalty) and :func:`_record_steps` (the state, path cost, genealogy
 and log-weight); the first and the last run over a range of particles.
-:func:`forward_stage` runs it in one of three ways, with the same arithmetic per particle:
+:func:`.capf_forward.forward_stage` runs it in one of these ways (the variant fixed when the
+kernel is compiled), with the same arithmetic per particle:
 
 * ``settings.vectorised`` (the default): in passes over ``workspace.lanes``, one row per
   quantity and one column per particle: the moves (a scalar loop, indexed by parent), each
@@ -15,8 +16,8 @@ and log-weight); the first and the last run over a range of particles.
   particles at a time with AVX2 and 8 with AVX-512, which the passes ask for with
   :func:`~carrier_landing.vecmath.wide_vectors`; their maths is
   :mod:`carrier_landing.vecmath`'s, without a library call or a branch), the
-  bookkeeping (scalar); with ``settings.parallel`` in chunks of :data:`_CHUNK` particles on
-  all cores;
+  bookkeeping (scalar); with ``settings.parallel`` in chunks of
+  :data:`.capf_forward._CHUNK` particles on all cores;
 * otherwise particle by particle (the reference path), on one core or all.
 
 ``tests/test_capf_vector.py`` checks that the paths agree to round-off,
@@ -32,8 +33,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import prange, types
-from numba.extending import overload, register_jitable
+from numba.extending import register_jitable
 
 from carrier_landing.aircraft.integrate import rk4_tuple
 from carrier_landing.control.capf_types import (
@@ -52,10 +52,10 @@ from carrier_landing.control.rollout import (
     larger_of_pairs,
     stage_cost_penalty,
     stage_transition,
-    written_out,
+    store_column,
 )
-from carrier_landing.kernel_cache import njit
-from carrier_landing.vecmath import FASTMATH, INLINE_OPTIONS, compiled_apart, wide_vectors
+from carrier_landing.vecmath import FASTMATH as FASTMATH  # the kernels' flags, re-exported
+from carrier_landing.vecmath import INLINE_OPTIONS, compiled_apart, wide_vectors
 
 
 class StageScales(NamedTuple):
@@ -64,38 +64,6 @@ class StageScales(NamedTuple):
     inv_temperature: float
     inv_two_sigma2: float
     use_jitter: bool
-
-
-@register_jitable(**INLINE_OPTIONS)
-def forward_stage(s, problem, aircraft, inputs, ws, t, scales):
-    """Move and weight every particle from horizon step ``t`` to ``t + 1`` (module
-    docstring: vectorised or particle by particle, serial or parallel)."""
-    n = s.num_particles
-    if s.parallel and s.vectorised:
-        _forward_stage_vector_parallel(s, problem, aircraft, inputs, ws, t, scales)
-    elif s.parallel:
-        _forward_stage_parallel(s, problem, aircraft, inputs, ws, t, scales)
-    elif s.vectorised:
-        _forward_stage_vector(s, problem, aircraft, inputs, ws, t, scales, 0, n)
-    else:
-        for j in range(n):
-            _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
-
-
-def store_column(lanes, row, j, values):
-    """``lanes[row + i, j] = values[i]`` for each value of a tuple (a SIMD pass writing
-    several rows of one column)."""
-    for i, value in enumerate(values):
-        lanes[row + i, j] = value
-
-
-@overload(store_column, jit_options=INLINE_OPTIONS)
-def _store_column_overload(lanes, row, j, values):
-    # Written out per tuple length (rollout.written_out).
-    if not isinstance(values, types.UniTuple):
-        return None
-    body = "".join(f"    lanes[row + {i}, j] = values[{i}]\n" for i in range(values.count))
-    return written_out("store_column", "lanes, row, j, values", body or "    pass\n")
 
 
 # Rows of ``workspace.lanes`` in the vectorised stage: the state (0-5), the move (6-7),
@@ -113,7 +81,7 @@ def _draw_moves(s, problem, inputs, ws, t, use_jitter, start, stop):
     """The first half of the stage ``t -> t + 1`` of particles ``start .. stop-1``: each
     one's jittered parent state into ``ws.jittered_states[t + 1, j]``, its move ``u_t``
     (drawn and projected, or held) into ``ws.raw_controls`` / ``ws.controls``, and the
-    state, move and parent's move into ``ws.lanes`` (the rows of :func:`_forward_stage_vector`).
+    state, move and parent's move into ``ws.lanes`` (the rows of :func:`vector_stage`).
 
     One loop over a range of particles, with the arrays taken out of the workspace once: in
     a per-particle call each array argument costs an atomic reference-count increment and
@@ -179,7 +147,7 @@ def _record_steps(ws, t, scales, start, stop):
         lw_new[j] = lw[p] - cost * inv_temperature - lanes[_LANE_PENALTY, j] * inv_two_sigma2
 
 
-def _particle_body(s, problem, aircraft, inputs, ws, t, j, scales):
+def particle_stage(s, problem, aircraft, inputs, ws, t, j, scales):
     """Move particle ``j`` from horizon step ``t`` to ``t + 1`` and weight it (the body of
     the scalar serial and the parallel forward stage): :func:`_draw_moves`, the horizon
     step of :func:`~carrier_landing.control.rollout.stage_transition` on that one particle,
@@ -205,24 +173,10 @@ def _particle_body(s, problem, aircraft, inputs, ws, t, j, scales):
     _record_steps(ws, t, scales, j, j + 1)
 
 
-# One compiled body for the serial and the parallel loop (compiled_apart keeps it a
-# function of its own, which Numba would otherwise force-inline into the kernel along with
-# forward_stage, rounding it differently there under fast-math). Not inline="always":
-# in the prange loop Numba 0.68 then gave wrong answers (tests/test_capf.py posterior mean,
-# N = 20 000, off by 7 se).
-_propagate_particle_call = njit(error_model="numpy", fastmath=FASTMATH)(_particle_body)
-
-
-@njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)
-def _forward_stage_parallel(s, problem, aircraft, inputs, ws, t, scales):
-    for j in prange(s.num_particles):
-        _propagate_particle_call(s, problem, aircraft, inputs, ws, t, j, scales)
-
-
 @register_jitable(**INLINE_OPTIONS)
-def _forward_stage_vector(s, problem, aircraft, inputs, ws, t, scales, start, stop):
+def vector_stage(s, problem, aircraft, inputs, ws, t, scales, start, stop):
     """The forward stage of particles ``start .. stop-1`` with the model and the cost
-    vectorised across particles: the same arithmetic as :func:`_particle_body` per
+    vectorised across particles: the same arithmetic as :func:`particle_stage` per
     particle, in passes over ``workspace.lanes`` (one row per quantity, one column per
     particle) that LLVM turns into SIMD code: the moves (scalar: indexed by parent), each
     RK4 substep, the cost and penalty, the bookkeeping (scalar)."""
@@ -372,26 +326,3 @@ def _add_input_barrier(s, problem, lanes, start, stop):
         j = np.uint64(start + i)
         _, control, previous = _column(lanes, j)
         lanes[_LANE_PENALTY, j] += input_barrier(s, problem, control, previous)
-
-
-# The parallel chunks' compiled vectorised stage. The serial stage is compiled into the
-# kernel instead (force-inlined, as are forward_stage and the kernel's other per-stage
-# helpers): a call of a compiled function counts a reference to every array of the
-# NamedTuples it is passed, an atomic increment and decrement each, ~1200 per solve when
-# the stage and the resampling were calls (docs/performance.md). The two agree to
-# round-off, not always bit for bit.
-_forward_stage_vector_call = njit(error_model="numpy", fastmath=FASTMATH)(_forward_stage_vector)
-
-
-# Particles per task of the parallel vectorised stage: few tasks, whole SIMD blocks of
-# either width (LANE_BLOCK 4 or 8).
-_CHUNK = 64
-
-
-@njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)
-def _forward_stage_vector_parallel(s, problem, aircraft, inputs, ws, t, scales):
-    n = s.num_particles
-    for c in prange((n + _CHUNK - 1) // _CHUNK):
-        start = c * _CHUNK
-        stop = min(n, start + _CHUNK)
-        _forward_stage_vector_call(s, problem, aircraft, inputs, ws, t, scales, start, stop)

@@ -18,6 +18,7 @@ from numba.core.codegen import get_host_cpu_features as numba_host_features
 from numba.extending import register_jitable
 
 from carrier_landing.control.problem import STATE_MARGIN_NAMES
+from carrier_landing.vecmath import INLINE_OPTIONS
 
 # Modes of the kernel (the integer fields of CapfSettings).
 SMOOTHER_GENEALOGY = 0
@@ -142,6 +143,59 @@ class CapfSettings(NamedTuple):
     held_importance_sampling: bool = True
     vectorised: bool = True
     paired_state_barrier: bool = False
+
+
+# The forward stage's variants (capf_stage.forward_stage), (parallel, vectorised) each: the
+# kernel is compiled for the class of its settings, so settings of one of these classes
+# build only that variant's code into it.
+class CapfSettingsSerialVector(CapfSettings):
+    """:class:`CapfSettings` of the serial vectorised forward stage (the default)."""
+
+    __slots__ = ()
+
+
+class CapfSettingsParallelVector(CapfSettings):
+    """:class:`CapfSettings` of the vectorised forward stage in chunks on all cores."""
+
+    __slots__ = ()
+
+
+class CapfSettingsSerialParticles(CapfSettings):
+    """:class:`CapfSettings` of the particle-by-particle forward stage on one core."""
+
+    __slots__ = ()
+
+
+class CapfSettingsParallelParticles(CapfSettings):
+    """:class:`CapfSettings` of the particle-by-particle forward stage on all cores."""
+
+    __slots__ = ()
+
+
+STAGE_VARIANT_OF = {
+    CapfSettingsSerialVector: (False, True),
+    CapfSettingsParallelVector: (True, True),
+    CapfSettingsSerialParticles: (False, False),
+    CapfSettingsParallelParticles: (True, False),
+}
+_VARIANT_CLASS = {flags: cls for cls, flags in STAGE_VARIANT_OF.items()}
+
+
+def kernel_settings(settings: CapfSettings) -> CapfSettings:
+    """The same settings as an instance of the class of their forward-stage variant
+    (``parallel``, ``vectorised``). The kernel compiled for plain :class:`CapfSettings`
+    holds all four variants' code, chosen at run time; compiled for one of these classes,
+    only its own (a default landing's first compile: 74 s against 121 s)."""
+    flags = (bool(settings.parallel), bool(settings.vectorised))
+    return _VARIANT_CLASS[flags]._make(settings)
+
+
+@register_jitable(**INLINE_OPTIONS)
+def plain_settings(settings):
+    """The same settings as plain :class:`CapfSettings`, in compiled code: what the
+    kernel hands every helper but the forward stage's choice of variant, so that the
+    helpers are compiled once for all four variants."""
+    return CapfSettings(*settings)
 
 
 class CapfInputs(NamedTuple):

@@ -254,3 +254,19 @@ def rollout_sequence(
         penalty_sum += penalty
         prev = control
     return cost_sum, penalty_sum
+
+
+def store_column(lanes, row, j, values):
+    """``lanes[row + i, j] = values[i]`` for each value of a tuple (a SIMD pass writing
+    several rows of one column)."""
+    for i, value in enumerate(values):
+        lanes[row + i, j] = value
+
+
+@overload(store_column, jit_options=INLINE_OPTIONS)
+def _store_column_overload(lanes, row, j, values):
+    # Written out per tuple length (rollout.written_out).
+    if not isinstance(values, types.UniTuple):
+        return None
+    body = "".join(f"    lanes[row + {i}, j] = values[{i}]\n" for i in range(values.count))
+    return written_out("store_column", "lanes, row, j, values", body or "    pass\n")
