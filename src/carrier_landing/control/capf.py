@@ -151,8 +151,7 @@ class CapfController(CompiledCalls):
 
     name = "capf"
     info_names = CONTROLLER_INFO_NAMES
-    # Left out of a pickle and resolved again (compiled.CompiledCalls).
-    _compiled_calls = ("_kernel", "_kernel_settings", "_resolved_for")
+    _compiled_calls = ("_kernel",)  # pickles without it (compiled.CompiledCalls)
 
     def __init__(
         self,
