@@ -36,4 +36,4 @@ bench: $(VENV)/.installed
 
 clean:
 	rm -rf $(VENV) results .pytest_cache
-	find src -name "*.nbi" -delete -o -name "*.nbc" -delete
+	find src -name "*.nbi" -delete -o -name "*.nbc" -delete -o -name "*.nbi.lock" -delete
