@@ -1,18 +1,22 @@
 """Numba's on-disk cache filled by several processes at once (carrier_landing.kernel_cache).
 
-Each race is forced, not hoped for: threads stand in for processes (an ``flock`` belongs
+Each race is forced, not hoped for: threads play the two processes (an ``flock`` belongs
 to an open file, so two threads that open the lock file exclude each other as two processes
 would), and a barrier holds one of them inside Numba's save until the other has reached the
 same point. Without the lock both pass the barrier together and the race happens every
-time; with it the barrier times out, because the other thread waits on the lock.
+time; with it the barrier times out, because the other thread waits on the lock. A lock
+that excluded threads but not processes would pass those, so one test holds the lock here
+and checks that a save in a second process waits for it.
 """
 
 from __future__ import annotations
 
 import ast
+import os
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -34,7 +38,9 @@ def _run_together(*targets) -> list:
     def run(i, target):
         results[i] = target()
 
-    threads = [threading.Thread(target=run, args=(i, t)) for i, t in enumerate(targets)]
+    threads = [
+        threading.Thread(target=run, args=(i, t), daemon=True) for i, t in enumerate(targets)
+    ]
     for thread in threads:
         thread.start()
     for thread in threads:
@@ -116,14 +122,101 @@ def test_a_load_during_a_save_never_reads_a_stale_data_file(tmp_path, monkeypatc
     assert found == "code of the new source"
 
 
+_SAVE_IN_A_CHILD = """
+import sys
+from numba.core import caching
+import carrier_landing.kernel_cache
+cache = caching.IndexDataCacheFile(sys.argv[1], "module.kernel-10.py311", (1.0, 100))
+print("ready", flush=True)
+cache.save(("int64",), "code of the child")
+print("saved", flush=True)
+"""
+
+
+def test_a_save_in_another_process_waits_for_the_lock(tmp_path):
+    index = str(tmp_path / "module.kernel-10.py311.nbi")
+    with kernel_cache._locked(index, exclusive=True):
+        child = subprocess.Popen(
+            [sys.executable, "-c", _SAVE_IN_A_CHILD, str(tmp_path)],
+            stdout=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        try:
+            assert child.stdout.readline().strip() == "ready"
+            time.sleep(4 * WAIT_S)  # the child's save has been waiting this long
+            assert child.poll() is None, "the other process saved while the lock was held"
+            assert not (tmp_path / "module.kernel-10.py311.nbi").exists()
+        except BaseException:
+            child.kill()
+            raise
+    out, _ = child.communicate(timeout=60)
+    assert child.returncode == 0 and out.strip() == "saved"
+    assert _cache_file(tmp_path).load(("int64",)) == "code of the child"
+
+
+def test_a_failed_save_releases_the_lock(tmp_path, monkeypatch):
+    def full_disk(self, name, data):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(caching.IndexDataCacheFile, "_save_data", full_disk)
+    with pytest.raises(OSError, match="No space"):
+        _cache_file(tmp_path).save(("int64",), "code")
+    monkeypatch.undo()
+    [saved] = _run_together(lambda: _cache_file(tmp_path).save(("float64",), "code") or True)
+    assert saved
+
+
+def test_a_flush_waits_for_the_lock(tmp_path):
+    cache = _cache_file(tmp_path)
+    cache.save(("int64",), "code")
+    flushed = threading.Event()
+    worker = threading.Thread(target=lambda: (cache.flush(), flushed.set()), daemon=True)
+    with kernel_cache._locked(cache._index_path, exclusive=False):  # a load in progress
+        worker.start()
+        assert not flushed.wait(timeout=WAIT_S), "flush did not wait for the load's lock"
+    worker.join(timeout=10 * WAIT_S)
+    assert flushed.is_set() and cache.load(("int64",)) is None
+
+
+def test_a_lock_file_of_another_user_is_still_locked(tmp_path, monkeypatch):
+    """Created by another user (mode 0644): not writable here, but ``flock`` takes a lock
+    on a read-only descriptor, so the save still holds it."""
+    real_open, real_flock, modes, taken = os.open, kernel_cache.fcntl.flock, [], []
+
+    def open_as_another_user(path, flags, *args):
+        if str(path).endswith(".lock") and flags & os.O_RDWR:
+            raise PermissionError(13, "Permission denied", path)
+        modes.append(flags)
+        return real_open(path, flags, *args)
+
+    def flock(fd, operation):
+        taken.append(operation)
+        real_flock(fd, operation)
+
+    index = tmp_path / "module.kernel-10.py311.nbi"
+    Path(kernel_cache.lock_path(str(index))).touch()
+    monkeypatch.setattr(kernel_cache.os, "open", open_as_another_user)
+    monkeypatch.setattr(kernel_cache.fcntl, "flock", flock)
+    _cache_file(tmp_path).save(("int64",), "code")
+    assert os.O_RDONLY in [m & (os.O_RDONLY | os.O_WRONLY | os.O_RDWR) for m in modes]
+    assert taken == [kernel_cache.fcntl.LOCK_EX]
+    monkeypatch.undo()
+    assert _cache_file(tmp_path).load(("int64",)) == "code"
+
+
+def _open_descriptors() -> int:
+    return len(os.listdir("/proc/self/fd"))
+
+
 def test_the_cache_works_without_the_lock_where_it_cannot_be_taken(tmp_path, monkeypatch):
     def no_locks(fd, operation):
         raise OSError(37, "No locks available")
 
     monkeypatch.setattr(kernel_cache.fcntl, "flock", no_locks)
     cache = _cache_file(tmp_path)
+    before = _open_descriptors()
     cache.save(("int64",), "code")
     assert _cache_file(tmp_path).load(("int64",)) == "code"
+    assert _open_descriptors() == before  # the lock file's descriptor closed each time
     # a directory that does not exist (yet): a load finds nothing, as Numba's would
     assert _cache_file(tmp_path / "missing").load(("int64",)) is None
 

@@ -3,27 +3,34 @@
 Every ``@njit(cache=True)`` kernel of the package takes ``njit`` from this module, so the
 lock below is in place before any kernel is compiled or loaded.
 
-Numba (0.68) saves a compiled function in two steps: it reads the function's index file
-(signature -> data file), takes the first data-file number the index does not list, writes
-the index and then the data file. A load reads the index and then the data file it names.
-Nothing orders two processes doing this at once (numba/numba#4807, open since 2019):
+Numba (0.68) saves a compiled function of a new signature in two steps: it reads the
+function's index file (signature -> data file), takes the first data-file number the index
+does not list, writes the index and then the data file (a signature already listed has
+its data file rewritten alone). A load reads the index and then the data file it names;
+``flush`` (``Dispatcher.recompile``) writes an empty index. Nothing orders two processes
+doing this at once (numba/numba#4807, open since 2019):
 
 * two processes that compile *different* signatures of one function both read the same
-  index, both take data file 1, and each writes its own index. The index left on disk can
-  then name the other signature's machine code, and the next process to load that
-  signature runs code built for other argument types: a segmentation fault, or wrong
-  numbers. This is what crashed the test suite's subprocesses when its two workers shared
-  one cache, and it can meet any campaign whose Dask workers compile different variants of
-  a kernel (two controllers, hard and soft limits) on a fresh install;
+  index, both take the same next free data-file number, and each writes its own index.
+  The index left on disk can then name the other signature's machine code, and the next
+  process to load that signature runs code built for other argument types: a
+  segmentation fault, or wrong numbers. This is what crashed the test suite's subprocesses
+  when its two workers shared one cache, and it can meet any campaign whose Dask workers
+  compile different variants of a kernel (two controllers, hard and soft limits) on a
+  fresh install;
 * a load between a save's index write and its data write reads a data file that is
   missing (Numba then compiles again) or, after a source edit, still the earlier version's.
 
-:func:`install` makes each save of an index file hold an exclusive ``flock`` on a lock
-file beside it, and each load a shared one, so a save's read-choose-write sequence and a
-load's read-read pair never interleave. Where the lock cannot be taken (a read-only cache,
-a missing directory, a file system without locks) the save or load goes on without it, as
-Numba's own would; on systems without ``fcntl`` nothing is changed. The lock files stay
-beside the index files (``*.nbi.lock``).
+:func:`install` makes each save (and flush) of an index file hold an exclusive ``flock`` on
+a lock file beside it, and each load a shared one, so a save's read-choose-write sequence
+and a load's read-read pair never interleave. Where the lock cannot be taken (a read-only
+cache, a missing directory, a file system without locks) the save or load goes on without
+it, as Numba's own would; a lock file another user created is opened read-only, which
+``flock`` accepts; on systems without ``fcntl`` nothing is changed. The lock files stay
+beside the index files (``*.nbi.lock``). The lock is per file, not re-entrant: nothing in
+Numba 0.68 saves or loads an index while it holds that index's lock (under it a load only
+reads and unpickles plain data: the compiled function is rebuilt after the lock is
+released; compiles are serialised by Numba's compiler lock).
 """
 
 from __future__ import annotations
@@ -50,12 +57,23 @@ def lock_path(index_path: str) -> str:
     return index_path + ".lock"
 
 
+def _open_lock(index_path: str) -> int:
+    """A descriptor of the index's lock file, created if need be (``flock`` takes either
+    lock on a read-only descriptor: a lock file another user created, mode 0644 under the
+    usual umask, can still be locked)."""
+    path = lock_path(index_path)
+    try:
+        return os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    except PermissionError:
+        return os.open(path, os.O_RDONLY)
+
+
 @contextlib.contextmanager
 def _locked(index_path: str, *, exclusive: bool) -> Iterator[None]:
     """Hold the index's lock for the block; without it where it cannot be taken."""
     fd = None
     try:
-        fd = os.open(lock_path(index_path), os.O_RDWR | os.O_CREAT, 0o666)
+        fd = _open_lock(index_path)
         fcntl.flock(fd, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
     except OSError:
         # A read-only or missing cache directory, or a file system without locks: go on

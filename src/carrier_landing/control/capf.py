@@ -166,7 +166,6 @@ class CapfController(CompiledCalls):
     ):
         if parallel is not None:
             settings = settings._replace(parallel=bool(parallel))
-        check_paired_state_barrier(settings, problem, "build_capf_settings")
         self.settings = settings
         self.problem = problem
         self.aircraft = aircraft
@@ -178,7 +177,6 @@ class CapfController(CompiledCalls):
         self.jitter = np.array(state_jitter, dtype=float)
         self._use_jitter = bool(np.any(self.jitter > 0))
         self.__dict__.update(self._buffers(settings))
-        self._soft_inputs = settings.input_constraints == INPUTS_SOFT
         self._resolve_calls()
 
     def _buffers(self, settings: CapfSettings) -> dict[str, np.ndarray]:
@@ -224,14 +222,18 @@ class CapfController(CompiledCalls):
                 )
 
     def _resolve_calls(self) -> None:
-        """Run the kernel once on a scratch two-particle, one-step solve: the argument
-        types of a real solve, so the kernel is compiled (or loaded from the cache) and the
-        threads started, with no draw from ``rng`` and nothing of this controller changed.
-        The kernel is given the settings as their stage variant's class
-        (:func:`~carrier_landing.control.capf_types.kernel_settings`: only that variant is
-        compiled); a step after ``settings`` is assigned resolves the kernel again."""
+        """Check ``settings`` and derive what the steps read from them, then run the kernel
+        once on a scratch two-particle, one-step solve: the argument types of a real solve,
+        so the kernel is compiled (or loaded from the cache) and the threads started, with
+        no draw from ``rng``. The kernel is given the settings as their stage variant's
+        class (:func:`~carrier_landing.control.capf_types.kernel_settings`: only that
+        variant is compiled). Run when the controller is built or unpickled, and by the
+        first step after ``settings`` is assigned, which raises ``ValueError`` here for
+        settings a controller could not be built with."""
         p = self.problem
+        check_paired_state_barrier(self.settings, p, "build_capf_settings")
         self._check_sizes()
+        self._soft_inputs = self.settings.input_constraints == INPUTS_SOFT
         self._resolved_for = self.settings
         self._kernel_settings = kernel_settings(self.settings)
         scratch = self._kernel_settings._replace(num_particles=2, horizon=1, control_horizon=1)
@@ -264,6 +266,8 @@ class CapfController(CompiledCalls):
         Returns ``(control, info)``; ``info`` maps :attr:`info_names` to floats.
         """
         start = time.perf_counter()
+        if self.settings is not self._resolved_for:  # assigned since: checked, resolved
+            self._resolve_calls()
         copy_observation(observation, self._state, self._last_control, self._deck, self.horizon)
         rng = self.rng
         rng.standard_normal(out=self._noise_u)
@@ -284,8 +288,6 @@ class CapfController(CompiledCalls):
             self.jitter,
         )
         ws = self.workspace
-        if self.settings is not self._resolved_for:
-            self._resolve_calls()
         self._kernel(self._kernel_settings, self.problem, self.aircraft, inputs, ws)
         ue, ut = ws.control.tolist()
         # Not strict (0.3 us): the workspace's info holds NUM_INFO values by construction.

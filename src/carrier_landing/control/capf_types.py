@@ -145,7 +145,7 @@ class CapfSettings(NamedTuple):
     paired_state_barrier: bool = False
 
 
-# The forward stage's variants (capf_stage.forward_stage), (parallel, vectorised) each: the
+# The forward stage's variants (capf_forward.forward_stage), (parallel, vectorised) each: the
 # kernel is compiled for the class of its settings, so settings of one of these classes
 # build only that variant's code into it.
 class CapfSettingsSerialVector(CapfSettings):
