@@ -65,7 +65,7 @@ def _cached_kernel_code(settings_class) -> bytes:
 @pytest.mark.parametrize("parallel", [False, True])
 @pytest.mark.parametrize("vectorised", [True, False])
 def test_each_variant_s_kernel_holds_only_its_own_stage(parallel, vectorised):
-    """Built for every variant at once, a landing's first compile took 121 s against 74 s;
+    """Built for every variant at once, a landing's first run took 106.7 s against 72.3 s;
     the object code shows which stages the kernel was built with (a parallel variant that
     ran the serial loop would lack its prange function)."""
     controller = make_controller(20, 0.05, 1.0, parallel=parallel)

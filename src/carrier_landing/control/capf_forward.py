@@ -8,8 +8,8 @@ settings, and settings of one of :mod:`.capf_types`' stage-variant classes
 (:func:`~.capf_types.kernel_settings`, as the CAPF controller passes them) build only that
 variant's code into it. Built for plain :class:`~.capf_types.CapfSettings`, the kernel
 holds all four and branches on the flags at run time. Compiling all four made a default
-landing's first run (an empty Numba cache) take 121 s against 74 s with one
-(``docs/performance.md``).
+landing's first run (an empty Numba cache) take 106.7 s against 72.3 s with one
+(``benchmarks/bench_first_compile.py``, ``docs/performance.md``).
 """
 
 from __future__ import annotations

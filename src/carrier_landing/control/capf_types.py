@@ -185,7 +185,8 @@ def kernel_settings(settings: CapfSettings) -> CapfSettings:
     """The same settings as an instance of the class of their forward-stage variant
     (``parallel``, ``vectorised``). The kernel compiled for plain :class:`CapfSettings`
     holds all four variants' code, chosen at run time; compiled for one of these classes,
-    only its own (a default landing's first compile: 74 s against 121 s)."""
+    only its own (a default landing's first run on an empty cache: 72.3 s against
+    106.7 s, ``benchmarks/bench_first_compile.py``)."""
     flags = (bool(settings.parallel), bool(settings.vectorised))
     return _VARIANT_CLASS[flags]._make(settings)
 
