@@ -19,6 +19,7 @@ import pandas as pd
 import pytest
 
 from carrier_landing.campaign.campaign import read_campaign
+from carrier_landing.campaign.runner import WORKER_CONFIG, WORKER_ENVIRONMENT
 
 BIN = Path(sys.executable).parent
 
@@ -35,13 +36,34 @@ def _free_port() -> int:
 
 
 def _dask(*args: str, cwd: Path) -> subprocess.Popen:
-    """A ``dask`` command as the recipe of ``docs/performance.md`` starts it (the workers
-    without Dask's profiler, as the local cluster's run)."""
+    """A ``dask`` command as the recipe of ``docs/performance.md`` starts it (with the
+    environment of WORKER_ENVIRONMENT: no profiler, the local cluster's monitoring periods)."""
     dask = shutil.which("dask", path=str(BIN)) or "dask"
-    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"}
+    env = {**os.environ, **WORKER_ENVIRONMENT}
     return subprocess.Popen(
         [dask, *args], cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
     )
+
+
+# Dask's defaults: tick 20 ms, system monitor 500 ms, memory monitor 100 ms.
+_MONITOR_MS = {"tick": 1000, "monitor": 5000, "memory_monitor": 1000}
+
+
+def _callback_ms(server) -> dict[str, float]:
+    """The periods (ms) of a Dask server's monitoring callbacks that WORKER_CONFIG sets."""
+    return {k: v.callback_time for k, v in server.periodic_callbacks.items() if k in _MONITOR_MS}
+
+
+def _worker_periods(client) -> list[dict[str, float]]:
+    """:func:`_callback_ms` of every worker (the function sent by value: the workers
+    cannot import this test module)."""
+    keys = tuple(_MONITOR_MS)
+
+    def periods(dask_worker):
+        callbacks = dask_worker.periodic_callbacks
+        return {k: v.callback_time for k, v in callbacks.items() if k in keys}
+
+    return list(client.run(periods).values())
 
 
 @pytest.fixture
@@ -63,11 +85,13 @@ def command_line_cluster(tmp_path):
             try:
                 with Client(address, timeout="10s") as client:
                     client.wait_for_workers(2, timeout=60)
+                    periods = _worker_periods(client)
                 break
             except OSError:
                 if time.monotonic() > deadline:
                     raise
                 time.sleep(0.5)
+        assert periods == [_MONITOR_MS, _MONITOR_MS]  # the recipe's environment took
         yield address
     finally:
         for proc in (*workers, scheduler):
@@ -107,7 +131,9 @@ def test_a_command_line_cluster_flies_the_same_rows_as_a_serial_run(tmp_path, co
 @pytest.mark.slow
 def test_the_local_clusters_workers_run_without_the_profiler_even_after_a_restart():
     """The nannies pass on the configuration of the moment: a worker they restart gets
-    WORKER_CONFIG too, and the client's own configuration is back afterwards."""
+    WORKER_CONFIG too (no profiler, the monitoring callbacks at its periods), as do the
+    scheduler and the nannies in this process; the client's own configuration is back
+    afterwards."""
     import dask
     import dask.distributed  # noqa: F401 (registers the distributed configuration)
 
@@ -116,9 +142,26 @@ def test_the_local_clusters_workers_run_without_the_profiler_even_after_a_restar
     def profiling():
         return dask.config.get("distributed.worker.profile.enabled")
 
-    before = profiling()
+    keys = list(WORKER_CONFIG)
+    before = [dask.config.get(key) for key in keys]
     with local_client(2) as client:
-        assert list(client.run(profiling).values()) == [False, False]
-        client.restart()
-        assert list(client.run(profiling).values()) == [False, False]
-    assert profiling() == before
+        for _ in range(2):
+            assert list(client.run(profiling).values()) == [False, False]
+            # The worker's own memory monitor too ("memory_monitor" in both).
+            assert _worker_periods(client) == [_MONITOR_MS, _MONITOR_MS]
+            client.restart()
+        scheduler = client.run_on_scheduler(lambda dask_scheduler: _callback_ms(dask_scheduler))
+        assert scheduler == {"tick": 1000, "monitor": 5000}
+        for nanny in client.cluster.workers.values():
+            assert _callback_ms(nanny) == _MONITOR_MS
+    assert [dask.config.get(key) for key in keys] == before
+
+
+def test_the_worker_environment_spells_the_worker_config():
+    """The environment variables of the cluster recipe give a fresh Dask configuration
+    the values of WORKER_CONFIG (Dask's own parsing of DASK_* variables)."""
+    import dask
+
+    config = dask.config.collect(paths=[], env=WORKER_ENVIRONMENT)
+    for key, value in WORKER_CONFIG.items():
+        assert dask.config.get(key, config=config) == value, key

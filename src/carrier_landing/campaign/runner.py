@@ -121,11 +121,25 @@ def importable_paths() -> list[str]:
 
 Task = tuple[str, str, str, int]  # scenario, controller, wind, run
 
-# The local cluster's workers run without Dask's statistical profiler: it samples the
-# running thread's Python stack every 10 ms, which cost a landing 10-15 % on one worker
-# (``docs/performance.md``). Workers started by hand get the same with the environment
-# variable ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False`` (the cluster recipe there).
-WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+# The local cluster (its scheduler and nannies in this process, its workers) runs without
+# Dask's statistical profiler, which samples the running thread's Python stack every
+# 10 ms (it cost a landing 10-15 % on one worker), and with its monitoring callbacks less
+# often than Dask's defaults: the event-loop tick every 1 s (20 ms), the system monitor
+# every 5 s (0.5 s), the memory monitor every 1 s (0.1 s). On two cores those callbacks
+# took ~10 ms of the client's CPU per landing, half of it the nannies' memory monitor
+# (``docs/performance.md``). Only monitoring changes: no run's numbers. Workers started by
+# hand get the same from the environment variables of :data:`WORKER_ENVIRONMENT` (the
+# cluster recipe there).
+WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+WORKER_ENVIRONMENT = {
+    "DASK_" + key.upper().replace(".", "__").replace("-", "_"): str(value)
+    for key, value in WORKER_CONFIG.items()
+}
 
 
 def run_chunk(
