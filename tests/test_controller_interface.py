@@ -26,6 +26,7 @@ from carrier_landing.config import with_overrides
 from carrier_landing.control.interface import Observation, check_controller
 from carrier_landing.control.registry import BUILTIN_CONTROLLERS, resolve_factory
 from carrier_landing.errors import ControllerError
+from carrier_landing.simulation.loop import Flight
 from carrier_landing.simulation.setup import build_run
 
 CLI = Path(sys.executable).with_name("carrier-landing")
@@ -215,6 +216,36 @@ def test_the_observation_is_what_the_aircraft_knows(user_dir, short):
     assert abs(wind_noise.std() / 0.3 - 1.0) < 0.3
     # Earlier observations were not overwritten by later steps.
     assert len({o.state[0] for o in seen}) == len(seen)
+
+
+@pytest.mark.parametrize("mode", ["always", "acls"])
+def test_each_observation_holds_arrays_of_its_own(user_dir, short, mode):
+    """The observation's arrays share no memory with the flight's arrays nor with another
+    step's observation (the loop freezes the arrays it makes each step in place and copies
+    the ones it keeps: the prediction, in both deck-compensation modes)."""
+    scenario = with_overrides(short, {"guidance.deck_compensation": mode})
+    run = build_run(scenario, 3, "user_ctrl:Glide")
+    flight = Flight(run)
+    run.controller.reset(flight.applied.copy())
+    seen = []
+    while len(seen) < 6 and (obs := flight.observe()) is not None:
+        seen.append(obs)
+        command, info = run.controller.step(obs)
+        flight.apply(command, info)
+    assert len(seen) == 6
+    owned = (flight.state, flight.prediction, flight.applied, flight.actual)
+    for k, o in enumerate(seen):
+        arrays = (o.state, o.deck_prediction_m, o.last_control)
+        assert not any(a.flags.writeable for a in arrays)
+        for a in arrays:
+            assert not any(np.shares_memory(a, b) for b in owned)
+            for later in seen[k + 1 :]:
+                assert not any(
+                    np.shares_memory(a, b)
+                    for b in (later.state, later.deck_prediction_m, later.last_control)
+                )
+    # Earlier deck terms were not overwritten by the later predictions.
+    assert len({float(o.deck_prediction_m[1]) for o in seen}) == len(seen)
 
 
 def test_a_controller_cannot_write_into_its_observation(user_dir, short):
@@ -561,3 +592,22 @@ def test_an_info_key_left_out_is_logged_as_nan(short):
     np.testing.assert_array_equal(calls[:5], [1.0, 2.0, np.nan, 4.0, 5.0])
     last = data[["calls", "measured_h_m", "measured_u_mps"]].iloc[-1]
     assert last.isna().all() and len(data) > 10
+
+
+def test_copy_observation_copies_any_array_like_and_keeps_copytos_casting_rule():
+    """Float arrays are assigned, anything else goes through np.copyto: lists and integer
+    arrays are copied as values, a complex state is refused as copyto refuses it."""
+    from carrier_landing.control.interface import copy_observation
+
+    state, last, deck = np.zeros(6), np.zeros(2), np.zeros(3)
+    obs = Observation(0, 0.0, [1, 2, 3, 4, 5, 6], np.arange(3.0), 0.0, 0.0, 0.0,
+                      np.array([7, 8]))  # fmt: skip
+    copy_observation(obs, state, last, deck, 2)
+    np.testing.assert_array_equal(state, np.arange(1.0, 7.0))
+    np.testing.assert_array_equal(last, [7.0, 8.0])
+    np.testing.assert_array_equal(deck, [0.0, 1.0, 2.0])
+    complex_state = obs._replace(state=np.full(6, 1.0 + 2.0j))
+    with pytest.raises(TypeError, match="same_kind"):
+        copy_observation(complex_state, state, last, deck, 2)
+    with pytest.raises(ValueError, match="horizon \\+ 1 = 3"):
+        copy_observation(obs._replace(deck_prediction_m=[0.0, 1.0]), state, last, deck, 2)

@@ -120,27 +120,27 @@ class StepLog:
 
     def record(self, k, state, truth: Truth, command, applied, prediction, info, solve_time_s):
         values = state.tolist()
-        glide = glide_slope_height(values[X], truth.deck_m, self.problem)
+        # Truth's fields in order (one unpacking for ten attribute reads).
+        wind_x, wind_h, deck, _, airspeed, alpha, x_dot, h_dot, _, _, _, margin = truth
+        glide = glide_slope_height(values[X], deck, self.problem)
         self.rows.append(
             (
                 k * self.dt_s,
                 *values,
-                truth.airspeed_mps,
-                truth.alpha_rad,
-                math.atan2(truth.h_dot_mps, truth.x_dot_mps),
-                math.hypot(truth.x_dot_mps, truth.h_dot_mps),
-                float(command[0]),
-                float(command[1]),
-                float(applied[0]),
-                float(applied[1]),
-                truth.deck_m,
+                airspeed,
+                alpha,
+                math.atan2(h_dot, x_dot),
+                math.hypot(x_dot, h_dot),
+                *_pair(command),
+                *_pair(applied),
+                deck,
                 float(prediction[0]),
                 float(prediction[-1]),
                 glide,
                 values[H] - glide,
-                truth.wind_x_mps,
-                truth.wind_h_mps,
-                truth.state_margin_max,
+                wind_x,
+                wind_h,
+                margin,
                 *map(info.get, self.info_columns, self._missing),
             )
         )
@@ -157,6 +157,13 @@ class StepLog:
 
     def solve_times(self) -> np.ndarray:
         return np.array(self._times, dtype=float)
+
+
+def _pair(values) -> list[float]:
+    """The two controls ``delta_e, delta_t`` as floats (one call for a float array)."""
+    if type(values) is np.ndarray and values.dtype == np.float64:
+        return values.tolist()
+    return [float(values[0]), float(values[1])]
 
 
 def loads(frame: pd.DataFrame, plant, dt_s: float) -> dict[str, np.ndarray]:

@@ -61,25 +61,33 @@ def _observe(run: Run, k: int, state, truth: Truth, prediction, preview, applied
     run.predictor.update(deck)
     run.predictor.predict(prediction.size - 1, prediction)
     prediction = preview
-    measured = run.sensors.state(state)
+    measured = _read_only(run.sensors.state(state))
     wind_x, wind_h = run.sensors.sensed_wind(state, measured, truth.wind_x_mps, truth.wind_h_mps)
-    reference = prediction
     if run.deck_compensation.mode != "always":
         x_dot, _ = inertial_velocity(measured)
         weights = compensation_weights(
             run.deck_compensation, measured[X], x_dot, run.dt_s, prediction.size - 1
         )
-        reference = weights * prediction
+        reference = _read_only(weights * prediction)
+    else:
+        reference = frozen(prediction)  # a copy: the prediction is the loop's own array
     return Observation(
         step=k,
         time_s=k * run.dt_s,
-        state=frozen(measured),
-        deck_prediction_m=frozen(reference),
+        state=measured,
+        deck_prediction_m=reference,
         deck_observation_m=math.nan if deck is None else float(deck),
         wind_x_mps=float(wind_x),
         wind_h_mps=float(wind_h),
         last_control=frozen(applied),
     )
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    """A new array of this step, nobody else's, made read-only in place (``frozen``'s
+    copy is for arrays the loop keeps)."""
+    array.setflags(write=False)
+    return array
 
 
 def _check_waveoff(run: Run, k: int, obs: Observation, truth: Truth, count: _Counters,

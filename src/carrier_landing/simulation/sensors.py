@@ -256,8 +256,9 @@ class Sensors(CompiledCalls):
 
     def wind(self, wind_x_mps: float, wind_h_mps: float) -> tuple[float, float]:
         """The ``true`` choice: the true wind plus noise (draws the wind slot)."""
-        noise = self.wind_noise_std_mps * self._normals.take(2)
-        return wind_x_mps + noise[0], wind_h_mps + noise[1]
+        n_x, n_h = self._normals.take(2).tolist()  # Python floats: the same IEEE products
+        std = self.wind_noise_std_mps
+        return wind_x_mps + std * n_x, wind_h_mps + std * n_h
 
     def sensed_wind(self, state, measured, wind_x_mps, wind_h_mps) -> tuple[float, float]:
         """The wind the controller is told of, by ``wind_mode``; draws the wind slot."""
