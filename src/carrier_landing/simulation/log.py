@@ -159,9 +159,12 @@ class StepLog:
         return np.array(self._times, dtype=float)
 
 
+_FLOAT64 = np.dtype(np.float64)  # the instance float arrays carry (``is``: ~50 ns less than ==)
+
+
 def _pair(values) -> list[float]:
     """The two controls ``delta_e, delta_t`` as floats (one call for a float array)."""
-    if type(values) is np.ndarray and values.dtype == np.float64:
+    if type(values) is np.ndarray and values.dtype is _FLOAT64:
         return values.tolist()
     return [float(values[0]), float(values[1])]
 
