@@ -47,6 +47,98 @@ def test_the_entry_point_runs_nothing_and_then_computes_what_the_dispatcher_does
     np.testing.assert_array_equal(out, expected)
 
 
+class _OtherGains(NamedTuple):  # the same fields as _Gains, another class
+    scale: float
+    offset: float
+
+
+@njit
+def _first(gains, x):
+    return x[0] * gains.scale
+
+
+def _typed(*args):
+    """The compiled entry the dispatcher itself gives for these arguments' Numba types."""
+    from numba import typeof
+
+    return _first.compile(tuple(typeof(a) for a in args))
+
+
+def test_arguments_of_the_same_kinds_get_the_entry_found_first_without_typing_again(
+    monkeypatch,
+):
+    import carrier_landing.compiled as compiled
+
+    gains, x = _Gains(2.0, 1.0), np.arange(3.0)
+    first = entry_point(_first, gains, x)
+    assert first is _typed(gains, x)
+
+    def no_typeof(value):
+        raise AssertionError("typed again")
+
+    monkeypatch.setattr(compiled.numba, "typeof", no_typeof)
+    assert entry_point(_first, _Gains(-5.0, 0.5), np.ones(7)) is first
+
+
+def _unaligned() -> np.ndarray:
+    buffer = np.zeros(8 * 3 + 1, dtype=np.uint8)
+    array = np.frombuffer(buffer.data, dtype=np.float64, count=3, offset=1)
+    assert not array.flags.aligned
+    return array
+
+
+def _read_only() -> np.ndarray:
+    array = np.arange(3.0)
+    array.setflags(write=False)
+    return array
+
+
+@pytest.mark.parametrize(
+    "gains, x",
+    [
+        (_Gains(2.0, 1.0), _read_only()),  # writeability
+        (_Gains(2.0, 1.0), np.zeros((3, 3)).T[0]),  # layout (a strided row)
+        (_Gains(2.0, 1.0), np.arange(3.0, dtype=np.float32)),  # dtype
+        # Alignment: in the kind, although Numba 0.68 types this array as aligned.
+        (_Gains(2.0, 1.0), _unaligned()),
+        (_OtherGains(2.0, 1.0), np.arange(3.0)),  # the NamedTuple's class
+        (_Gains(2, 1.0), np.arange(3.0)),  # a field's type
+        (_Gains(2**63, 1.0), np.arange(3.0)),  # an int beyond int64 (Numba: uint64)
+    ],
+)
+def test_arguments_of_another_numba_type_get_their_own_entry(gains, x):
+    entry_point(_first, _Gains(2.0, 1.0), np.arange(3.0))  # the plain kinds, first
+    assert entry_point(_first, gains, x) is _typed(gains, x)
+
+
+def test_a_byte_swapped_array_is_typed_by_numba_not_taken_from_the_entries():
+    from numba.core.errors import NumbaError
+
+    entry_point(_first, _Gains(2.0, 1.0), np.arange(3.0))
+    with pytest.raises((NumbaError, ValueError)):
+        entry_point(_first, _Gains(2.0, 1.0), np.arange(3.0).astype(">f8"))
+
+
+def test_an_argument_of_no_known_kind_is_typed_at_every_call(monkeypatch):
+    import carrier_landing.compiled as compiled
+
+    @njit
+    def draw(rng, x):
+        return x[0] + rng.random()
+
+    typed = []
+    typeof = compiled.numba.typeof
+
+    def counting(value):
+        typed.append(type(value))
+        return typeof(value)
+
+    monkeypatch.setattr(compiled.numba, "typeof", counting)
+    rng, x = np.random.default_rng(1), np.zeros(2)
+    assert entry_point(draw, rng, x) is entry_point(draw, rng, x)  # the dispatcher's own
+    assert typed.count(np.random.Generator) == 2
+
+
 def test_a_runs_per_step_kernels_are_called_without_the_dispatcher():
     """The environment's step, the deck filter's update and prediction, the state sensors,
     the loop's true air data and plant step and the CAPF kernel: compiled entries, not

@@ -18,6 +18,7 @@ import copy
 from collections.abc import Callable
 
 import numba
+import numpy as np
 
 __all__ = ["CompiledCalls", "entry_point"]
 
@@ -25,6 +26,10 @@ __all__ = ["CompiledCalls", "entry_point"]
 def entry_point(dispatcher, *args) -> Callable:
     """The compiled function of ``dispatcher`` for the Numba types of ``args``: compiled,
     or loaded from Numba's on-disk cache, now; nothing is run.
+
+    Resolving the types takes ~0.35 ms a call (Numba's ``typeof`` of a NamedTuple of
+    parameters is ~30 us), eight calls a landing; a second call with arguments of the same
+    kinds (:func:`_kind`) returns the entry found the first time.
 
     Args:
         dispatcher: an ``@njit`` function.
@@ -34,7 +39,45 @@ def entry_point(dispatcher, *args) -> Callable:
         A callable taking the same arguments as ``dispatcher``, without its type
         resolution (module docstring: only for arguments of those types).
     """
-    return dispatcher.compile(tuple(numba.typeof(a) for a in args))
+    try:
+        key = (dispatcher, *map(_kind, args))
+    except _NoKind:
+        key = None
+    found = _ENTRIES.get(key) if key is not None else None
+    if found is None:
+        found = dispatcher.compile(tuple(numba.typeof(a) for a in args))
+        if key is not None:
+            _ENTRIES[key] = found
+    return found
+
+
+# (dispatcher, kind of each argument) -> compiled entry, for this process.
+_ENTRIES: dict[tuple, Callable] = {}
+# NumPy's flag bits that enter an array's Numba type: C- and F-contiguous (its layout),
+# aligned, writeable (numpy/_core/include/numpy/ndarraytypes.h: NPY_ARRAY_*).
+_TYPED_FLAGS = 0x0001 | 0x0002 | 0x0100 | 0x0400
+_SCALARS = (float, bool, np.float64, np.float32, np.int64, np.int32, np.bool_)
+
+
+class _NoKind(Exception):
+    """An argument whose Numba type :func:`_kind` does not pin down (typed each call)."""
+
+
+def _kind(value):
+    """What fixes the Numba type of ``value``: an array's dtype (with its byte order),
+    dimension, layout, writeability and alignment; a tuple's class and the kinds of its
+    items (a NamedTuple of parameters); a scalar's class (an int's range too: Numba types
+    one beyond int64 as uint64). Anything else raises :class:`_NoKind`."""
+    kind = type(value)
+    if kind is np.ndarray:
+        return (kind, value.dtype.str, value.ndim, value.flags.num & _TYPED_FLAGS)
+    if isinstance(value, tuple):
+        return (kind, *map(_kind, value))
+    if kind is int:
+        return (kind, -(2**63) <= value < 2**63)
+    if kind in _SCALARS:
+        return kind
+    raise _NoKind
 
 
 class CompiledCalls:
