@@ -156,3 +156,22 @@ def test_spectrum_peaks_at_natural_frequency_and_matches_analytic_level():
 def test_zero_wave_height_gives_a_still_deck():
     z, rate = simulate_deck(DeckHeaveModel(wave_height_m=0.0), 0.02, 100, np.random.default_rng(0))
     assert np.all(z == 0.0) and np.all(rate == 0.0)
+
+
+def test_the_stationary_covariance_is_solved_once_and_handed_out_as_new_arrays():
+    """Every call gives a new writeable array equal to SciPy's Lyapunov solution of the
+    system (symmetrised); writing into one changes no later answer."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    a = np.array([[0.0, 1.0], [-0.9, -0.3]])
+    b = np.array([0.0, 0.7])
+    first = stationary_covariance(a, b)
+    expected = solve_continuous_lyapunov(a, -np.outer(b, b))
+    np.testing.assert_allclose(first, 0.5 * (expected + expected.T), rtol=1e-13)
+    assert first.flags.writeable
+    first[:] = 0.0
+    second = stationary_covariance(a, b)
+    assert second is not first
+    np.testing.assert_allclose(second, 0.5 * (expected + expected.T), rtol=1e-13)
+    # Another system is solved for itself (A -> 2 A halves P).
+    np.testing.assert_allclose(stationary_covariance(2.0 * a, b) * 2.0, second, rtol=1e-12)

@@ -194,3 +194,26 @@ def test_thrust_model_values():
     # At zero throttle the simplified propulsion brakes: -0.5 rho S_prop C_prop V^2.
     expected = -0.5 * 1.29 * 0.0314 * 0.88 * 69.69**2
     assert thrust_n(69.69, 0.0, p) == pytest.approx(expected)
+
+
+def test_a_kept_trim_is_the_solve_itself_and_an_error_is_raised_every_time():
+    """trim keeps what it found (the same frozen point for the same inputs, equal field by
+    field to a fresh solve); the parameters' class and the sign of a zero angle are part
+    of the inputs; a trim outside the limits fails at every call."""
+    from carrier_landing.aircraft import trim as trim_module
+
+    p = paper_params()
+    first = trim(p, 69.69, -3.5)
+    assert trim(p, 69.69, -3.5) is first
+    assert first == trim_module._solve_trim(p, 69.69, -3.5, ActuatorLimits())
+
+    class Dispersed(type(p)):
+        pass
+
+    other = trim(Dispersed(*p), 69.69, -3.5)
+    assert other is not first and other == first
+    assert math.copysign(1.0, trim(p, 69.69, -0.0).gamma_rad) == -1.0
+    assert math.copysign(1.0, trim(p, 69.69, 0.0).gamma_rad) == 1.0
+    for _ in range(2):
+        with pytest.raises(TrimError, match="actuator limits"):
+            trim(p, 110.0, -3.5, ActuatorLimits())

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.optimize import root
@@ -77,12 +78,31 @@ def trim(
     Raises:
         TrimError: if the equations have no solution, or the solution needs an elevator
             or throttle outside ``limits`` (a clear error, never a clipped wrong answer).
+
+    A trim found is kept for this process (a frozen result of a pure function: every run
+    of a campaign trims the same preset, ~1.7 ms a solve); an error is raised each time.
     """
+    limits = limits or ActuatorLimits()
+    try:
+        # The parameters' class and the sign of a zero angle too: lru_cache's keys compare
+        # with ==, which takes a tuple of the same values for any class and -0.0 for 0.0.
+        sign = math.copysign(1.0, gamma_deg)
+        return _kept_trim(type(params), params, airspeed_mps, gamma_deg, sign, limits)
+    except TypeError:  # unhashable parameters (a subclass holding arrays): solved each call
+        return _solve_trim(params, airspeed_mps, gamma_deg, limits)
+
+
+@lru_cache(maxsize=128)
+def _kept_trim(_kind, params, airspeed_mps, gamma_deg, _gamma_sign, limits) -> TrimPoint:
+    return _solve_trim(params, airspeed_mps, gamma_deg, limits)
+
+
+def _solve_trim(params, airspeed_mps, gamma_deg, limits) -> TrimPoint:
+    """:func:`trim`'s solve."""
     if not math.isfinite(airspeed_mps) or airspeed_mps <= 0.0:
         raise TrimError(f"speed must be a positive finite airspeed in m/s; got {airspeed_mps}")
     if not math.isfinite(gamma_deg) or abs(gamma_deg) >= 90.0:
         raise TrimError(f"gamma must be a finite angle in (-90, 90) deg; got {gamma_deg}")
-    limits = limits or ActuatorLimits()
     gamma = math.radians(gamma_deg)
     sol = root(_residual, x0=np.array([0.0, 0.0, 0.5]), args=(airspeed_mps, gamma, params))
     z = sol.x

@@ -49,8 +49,19 @@ def _discretized(a_bytes: bytes, b_bytes: bytes, n: int, dt: float):
 
 
 def stationary_covariance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Solve ``A P + P A^T + B B^T = 0`` for the stationary covariance ``P``."""
+    """Solve ``A P + P A^T + B B^T = 0`` for the stationary covariance ``P`` (a new array
+    at each call; solved once per system, as :func:`discretize_exact` discretises: a run's
+    build asks for it six times, ~0.2 ms each)."""
     a = np.atleast_2d(np.asarray(a, dtype=float))
     b = np.asarray(b, dtype=float).reshape(a.shape[0], -1)
+    return _stationary(a.tobytes(), b.tobytes(), a.shape[0]).copy()
+
+
+@lru_cache(maxsize=64)
+def _stationary(a_bytes: bytes, b_bytes: bytes, n: int) -> np.ndarray:
+    a = np.frombuffer(a_bytes).reshape(n, n)
+    b = np.frombuffer(b_bytes).reshape(n, -1)
     p = solve_continuous_lyapunov(a, -b @ b.T)
-    return 0.5 * (p + p.T)
+    p = 0.5 * (p + p.T)
+    p.flags.writeable = False
+    return p
