@@ -98,6 +98,7 @@ def _read_only() -> np.ndarray:
     [
         (_Gains(2.0, 1.0), _read_only()),  # writeability
         (_Gains(2.0, 1.0), np.zeros((3, 3)).T[0]),  # layout (a strided row)
+        (_Gains(2.0, 1.0), np.zeros((3, 1))),  # dimension
         (_Gains(2.0, 1.0), np.arange(3.0, dtype=np.float32)),  # dtype
         # Alignment: in the kind, although Numba 0.68 types this array as aligned.
         (_Gains(2.0, 1.0), _unaligned()),
@@ -117,6 +118,28 @@ def test_a_byte_swapped_array_is_typed_by_numba_not_taken_from_the_entries():
     entry_point(_first, _Gains(2.0, 1.0), np.arange(3.0))
     with pytest.raises((NumbaError, ValueError)):
         entry_point(_first, _Gains(2.0, 1.0), np.arange(3.0).astype(">f8"))
+
+
+def test_record_arrays_of_other_fields_get_their_own_entry():
+    """Records of one size but other field types or order (the same ``dtype.str``)."""
+
+    @njit
+    def first_a(records):
+        return records[0].a
+
+    plain = np.array([(1.0, 2.5)], dtype=[("a", "f8"), ("b", "f8")])
+    as_int = np.array([(5, 2.5)], dtype=[("a", "i8"), ("b", "f8")])
+    swapped = np.array([(9.0, 1.0)], dtype=[("b", "f8"), ("a", "f8")])
+    assert entry_point(first_a, plain)(plain) == 1.0
+    assert entry_point(first_a, as_int)(as_int) == 5
+    assert entry_point(first_a, swapped)(swapped) == 1.0
+
+
+def test_an_int_numba_refuses_is_refused_at_every_call():
+    entry_point(_first, _Gains(2**63, 1.0), np.arange(3.0))  # an int beyond int64: uint64
+    for value in (2**64, -(2**63) - 1):
+        with pytest.raises(ValueError, match="too large"):
+            entry_point(_first, _Gains(value, 1.0), np.arange(3.0))
 
 
 def test_an_argument_of_no_known_kind_is_typed_at_every_call(monkeypatch):

@@ -606,8 +606,20 @@ def test_copy_observation_copies_any_array_like_and_keeps_copytos_casting_rule()
     np.testing.assert_array_equal(state, np.arange(1.0, 7.0))
     np.testing.assert_array_equal(last, [7.0, 8.0])
     np.testing.assert_array_equal(deck, [0.0, 1.0, 2.0])
+    with pytest.raises(TypeError, match="same_kind"):  # a float into an int target
+        copy_observation(obs._replace(state=np.full(6, 0.7)), np.zeros(6, dtype=np.int64),
+                         last, deck, 2)  # fmt: skip
     complex_state = obs._replace(state=np.full(6, 1.0 + 2.0j))
     with pytest.raises(TypeError, match="same_kind"):
         copy_observation(complex_state, state, last, deck, 2)
     with pytest.raises(ValueError, match="horizon \\+ 1 = 3"):
         copy_observation(obs._replace(deck_prediction_m=[0.0, 1.0]), state, last, deck, 2)
+
+
+def test_the_step_log_takes_the_first_two_controls_of_whatever_it_is_given():
+    from carrier_landing.simulation.log import _pair
+
+    assert _pair(np.array([0.1, 0.7])) == [0.1, 0.7]
+    assert _pair(np.array([0.1, 0.7, 9.0])) == [0.1, 0.7]  # as indexing [0], [1] took
+    assert _pair([1, 2]) == [1.0, 2.0]
+    assert _pair(np.array([1, 2], dtype=np.int32)) == [1.0, 2.0]

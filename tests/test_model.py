@@ -217,3 +217,24 @@ def test_a_kept_trim_is_the_solve_itself_and_an_error_is_raised_every_time():
     for _ in range(2):
         with pytest.raises(TrimError, match="actuator limits"):
             trim(p, 110.0, -3.5, ActuatorLimits())
+    # The limits are part of the key: the point found within wide limits is refused by
+    # narrow ones that exclude its throttle.
+    wide = ActuatorLimits(delta_t_max=2.0)
+    fast = trim(p, 110.0, -3.5, wide)
+    assert fast.delta_t > ActuatorLimits().delta_t_max
+    with pytest.raises(TrimError, match="delta_t"):
+        trim(p, 110.0, -3.5, ActuatorLimits())
+    # The classes of the numbers too: the point keeps the caller's types.
+    assert type(trim(p, np.float64(69.69), -3.5).u_mps) is np.float64
+    assert type(trim(p, 69.69, -3.5).u_mps) is float
+
+
+def test_unhashable_parameters_are_trimmed_at_every_call():
+    p = paper_params()
+
+    class Unhashable(type(p)):
+        __hash__ = None
+
+    point = trim(Unhashable(*p), 69.69, -3.5)
+    assert point == trim(p, 69.69, -3.5)
+    assert trim(Unhashable(*p), 69.69, -3.5) is not point

@@ -64,17 +64,23 @@ class _NoKind(Exception):
 
 
 def _kind(value):
-    """What fixes the Numba type of ``value``: an array's dtype (with its byte order),
-    dimension, layout, writeability and alignment; a tuple's class and the kinds of its
-    items (a NamedTuple of parameters); a scalar's class (an int's range too: Numba types
-    one beyond int64 as uint64). Anything else raises :class:`_NoKind`."""
+    """What fixes the Numba type of ``value``: an array's dtype (with its byte order and a
+    record's fields), dimension, layout, writeability and alignment; a tuple's class and
+    the kinds of its items (a NamedTuple of parameters); a scalar's class (an int's range
+    too: Numba types one beyond int64 as uint64, and refuses one beyond that). Anything
+    else raises :class:`_NoKind`."""
     kind = type(value)
     if kind is np.ndarray:
-        return (kind, value.dtype.str, value.ndim, value.flags.num & _TYPED_FLAGS)
+        # The dtype itself: its equality covers byte order and a record's fields.
+        return (kind, value.dtype, value.ndim, value.flags.num & _TYPED_FLAGS)
     if isinstance(value, tuple):
         return (kind, *map(_kind, value))
     if kind is int:
-        return (kind, -(2**63) <= value < 2**63)
+        if -(2**63) <= value < 2**63:
+            return (kind, True)
+        if 0 <= value < 2**64:
+            return (kind, False)
+        raise _NoKind  # Numba refuses it: typeof says so at every call
     if kind in _SCALARS:
         return kind
     raise _NoKind

@@ -83,17 +83,21 @@ def trim(
     of a campaign trims the same preset, ~1.7 ms a solve); an error is raised each time.
     """
     limits = limits or ActuatorLimits()
+    # The classes of the parameters and of the two numbers, and the sign of a zero angle,
+    # are part of the key: lru_cache's keys compare with ==, which takes a tuple of the
+    # same values for any class, 60 for 60.0 and -0.0 for 0.0.
+    sign = math.copysign(1.0, gamma_deg) if isinstance(gamma_deg, float) else 1.0
+    key = (type(params), type(airspeed_mps), type(gamma_deg), params, airspeed_mps, gamma_deg,
+           sign, limits)  # fmt: skip
     try:
-        # The parameters' class and the sign of a zero angle too: lru_cache's keys compare
-        # with ==, which takes a tuple of the same values for any class and -0.0 for 0.0.
-        sign = math.copysign(1.0, gamma_deg)
-        return _kept_trim(type(params), params, airspeed_mps, gamma_deg, sign, limits)
+        hash(key)
     except TypeError:  # unhashable parameters (a subclass holding arrays): solved each call
         return _solve_trim(params, airspeed_mps, gamma_deg, limits)
+    return _kept_trim(*key)
 
 
 @lru_cache(maxsize=128)
-def _kept_trim(_kind, params, airspeed_mps, gamma_deg, _gamma_sign, limits) -> TrimPoint:
+def _kept_trim(_p, _v, _g, params, airspeed_mps, gamma_deg, _sign, limits) -> TrimPoint:
     return _solve_trim(params, airspeed_mps, gamma_deg, limits)
 
 

@@ -125,9 +125,11 @@ Task = tuple[str, str, str, int]  # scenario, controller, wind, run
 # Dask's statistical profiler, which samples the running thread's Python stack every
 # 10 ms (it cost a landing 10-15 % on one worker), and with its monitoring callbacks less
 # often than Dask's defaults: the event-loop tick every 1 s (20 ms), the system monitor
-# every 5 s (0.5 s), the memory monitor every 1 s (0.1 s). On two cores those callbacks
-# took ~10 ms of the client's CPU per landing, half of it the nannies' memory monitor
-# (``docs/performance.md``). Only monitoring changes: no run's numbers. Workers started by
+# every 5 s (0.5 s), the memory monitor every 1 s (0.1 s). On two cores the longer periods
+# saved ~10 ms of the client's CPU per landing, the nannies' memory monitor the largest
+# part (``docs/performance.md``). Only monitoring changes: no run's numbers (the memory
+# monitor also drives spilling, pausing and the nanny's restart of a worker near its
+# memory limit, which now react within 1 s, not 0.1 s). Workers started by
 # hand get the same from the environment variables of :data:`WORKER_ENVIRONMENT` (the
 # cluster recipe there).
 WORKER_CONFIG = {

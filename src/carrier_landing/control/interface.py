@@ -79,9 +79,10 @@ _FLOAT64 = np.dtype(np.float64)  # the instance float arrays carry (``is``: ~50 
 
 
 def _copy_into(target: np.ndarray, values) -> None:
-    """``np.copyto(target, values)``; a float array by assignment (~0.1 us against
-    copyto's ~0.4, the same broadcasting; anything else keeps copyto's casting rule)."""
-    if type(values) is np.ndarray and values.dtype is _FLOAT64:
+    """``np.copyto(target, values)``; a float array into a float array by assignment
+    (~0.1 us against copyto's ~0.4, the same broadcasting; anything else keeps copyto's
+    casting rule)."""
+    if type(values) is np.ndarray and values.dtype is _FLOAT64 and target.dtype is _FLOAT64:
         target[...] = values
     else:
         np.copyto(target, values)

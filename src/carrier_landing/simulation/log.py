@@ -163,8 +163,9 @@ _FLOAT64 = np.dtype(np.float64)  # the instance float arrays carry (``is``: ~50 
 
 
 def _pair(values) -> list[float]:
-    """The two controls ``delta_e, delta_t`` as floats (one call for a float array)."""
-    if type(values) is np.ndarray and values.dtype is _FLOAT64:
+    """The two controls ``delta_e, delta_t`` as floats, the first two values of
+    ``values`` (one call for a float array of two)."""
+    if type(values) is np.ndarray and values.dtype is _FLOAT64 and values.shape == (2,):
         return values.tolist()
     return [float(values[0]), float(values[1])]
 
