@@ -49,21 +49,25 @@ def _dask(*args: str, cwd: Path) -> subprocess.Popen:
 _MONITOR_MS = {"tick": 1000, "monitor": 5000, "memory_monitor": 1000}
 
 
-def _callback_ms(server) -> dict[str, float]:
-    """The periods (ms) of a Dask server's monitoring callbacks that WORKER_CONFIG sets."""
-    return {k: v.callback_time for k, v in server.periodic_callbacks.items() if k in _MONITOR_MS}
+def _periods_of(keys: tuple[str, ...]):
+    """A function giving the periods (ms) of a Dask server's callbacks named in ``keys``:
+    a nested function, which ``client.run`` sends by value (the workers cannot import this
+    test module)."""
+
+    def periods(server) -> dict[str, float]:
+        return {k: v.callback_time for k, v in server.periodic_callbacks.items() if k in keys}
+
+    return periods
+
+
+# The periods of the monitoring callbacks that WORKER_CONFIG sets.
+_callback_ms = _periods_of(tuple(_MONITOR_MS))
 
 
 def _worker_periods(client) -> list[dict[str, float]]:
-    """:func:`_callback_ms` of every worker (the function sent by value: the workers
-    cannot import this test module)."""
-    keys = tuple(_MONITOR_MS)
-
-    def periods(dask_worker):
-        callbacks = dask_worker.periodic_callbacks
-        return {k: v.callback_time for k, v in callbacks.items() if k in keys}
-
-    return list(client.run(periods).values())
+    """:func:`_callback_ms` of every worker (``client.run`` hands the worker to a
+    parameter named ``dask_worker``)."""
+    return list(client.run(lambda dask_worker: _callback_ms(dask_worker)).values())
 
 
 @pytest.fixture

@@ -75,14 +75,16 @@ def copy_observation(observation: Observation, state: np.ndarray, last_control: 
     _copy_into(deck, prediction)
 
 
-_FLOAT64 = np.dtype(np.float64)  # the instance float arrays carry (``is``: ~50 ns less than ==)
+# The dtype instance NumPy's float arrays carry: a test by ``is`` is ~50 ns less than by
+# ``==`` (another instance of float64 fails it, and its caller takes the general path).
+FLOAT64 = np.dtype(np.float64)
 
 
 def _copy_into(target: np.ndarray, values) -> None:
     """``np.copyto(target, values)``; a float array into a float array by assignment
     (~0.1 us against copyto's ~0.4, the same broadcasting; anything else keeps copyto's
     casting rule)."""
-    if type(values) is np.ndarray and values.dtype is _FLOAT64 and target.dtype is _FLOAT64:
+    if type(values) is np.ndarray and values.dtype is FLOAT64 and target.dtype is FLOAT64:
         target[...] = values
     else:
         np.copyto(target, values)

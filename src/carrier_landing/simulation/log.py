@@ -19,6 +19,7 @@ from carrier_landing.aircraft.model import (
     longitudinal_derivatives,
 )
 from carrier_landing.aircraft.state import STATE_NAMES, THETA, H, Q, X
+from carrier_landing.control.interface import FLOAT64
 from carrier_landing.control.problem import state_margins
 from carrier_landing.environment.disturbances import COL
 from carrier_landing.guidance.glide_slope import glide_slope_height
@@ -159,13 +160,10 @@ class StepLog:
         return np.array(self._times, dtype=float)
 
 
-_FLOAT64 = np.dtype(np.float64)  # the instance float arrays carry (``is``: ~50 ns less than ==)
-
-
 def _pair(values) -> list[float]:
     """The two controls ``delta_e, delta_t`` as floats, the first two values of
     ``values`` (one call for a float array of two)."""
-    if type(values) is np.ndarray and values.dtype is _FLOAT64 and values.shape == (2,):
+    if type(values) is np.ndarray and values.dtype is FLOAT64 and values.shape == (2,):
         return values.tolist()
     return [float(values[0]), float(values[1])]
 
