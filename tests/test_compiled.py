@@ -309,7 +309,7 @@ def test_the_loop_steps_through_the_compiled_entries():
         flight = Flight(run)
         spies = {
             "environment step": (run.environment, "_step"),
-            "deck filter update": (run.predictor, "_update"),
+            "deck filter update": (run.predictor, "_step"),
             "deck filter prediction": (run.predictor, "_predict"),
             "state sensors": (run.sensors, "_measure"),
             "true air data": (flight, "_air_data"),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -297,6 +298,55 @@ def test_a_series_of_updates_is_the_updates_one_by_one(method):
         assert series.rng.random() == one.rng.random()  # the streams stand at the same draw
 
 
+def _pf(seed=21, n=200):
+    return ParticleDeckPredictor(DeckHeaveModel(wave_height_m=3.0), DT, 0.05, n,
+                                 np.random.default_rng(seed))  # fmt: skip
+
+
+def test_a_copied_or_unpickled_filter_draws_from_its_own_generator():
+    """A deep copy and an unpickled copy of a filter each draw from their own copy of the
+    stream: stepped alike, the three stay equal to the bit (a copy that drew through the
+    original's generator would move it on, and the original would then differ)."""
+    pf = _pf()
+    for z in (0.1, -0.2, 0.3):
+        pf.update(z)
+    copies = [copy.deepcopy(pf), pickle.loads(pickle.dumps(pf))]
+    observations = 0.5 * np.sin(0.2 * np.arange(30))
+    for other in copies:
+        for z in observations:
+            other.update(z)
+        other.update_series(observations)
+    for z in observations:
+        pf.update(z)
+    pf.update_series(observations)
+    for other in copies:
+        np.testing.assert_array_equal(other.particles, pf.particles)
+        np.testing.assert_array_equal(other.log_weights, pf.log_weights)
+        assert other.rng.bit_generator.state == pf.rng.bit_generator.state
+        assert other._words_of is other.rng
+
+
+def test_a_filter_given_another_generator_draws_from_it():
+    """``rng`` assigned after some updates: the next draws come from the new generator
+    (the old one stays where it was), as NumPy's would."""
+    pf, twin = _pf(), _pf()
+    for z in (0.1, -0.2):
+        pf.update(z)
+        twin.update(z)
+    old_rng = pf.rng
+    old = old_rng.bit_generator.state
+    pf.rng, twin.rng = np.random.default_rng(99), np.random.default_rng(99)
+    pf.update(0.4)
+    twin.rng.standard_normal(out=twin._noise)  # the draws of an update, made by NumPy
+    twin._update(twin.particles, twin.log_weights, twin.weights, twin.a_d, twin.l_d,
+                 twin._noise, 0.4, twin.obs_var, twin.rng.random(), twin._idx,
+                 twin._tmp)  # fmt: skip
+    assert pf._words_of is pf.rng
+    np.testing.assert_array_equal(pf.particles, twin.particles)
+    assert pf.rng.bit_generator.state == twin.rng.bit_generator.state
+    assert old_rng.bit_generator.state == old  # the old generator was not drawn from
+
+
 def test_particle_filter_mean_is_the_weighted_particle_average():
     pf = ParticleDeckPredictor(DeckHeaveModel(wave_height_m=3.0), DT, 0.05, 300,
                                np.random.default_rng(5))  # fmt: skip
@@ -343,15 +393,19 @@ def _reference_update(particles, weights, a_d, l_d, noise, z, obs_var, uniform):
     return moved, w, False
 
 
+@pytest.mark.parametrize("bit_generator", [np.random.PCG64, np.random.SFC64])
 @pytest.mark.parametrize("order", [2, 3, 4])
-def test_particle_filter_update_is_the_bootstrap_step_written_in_numpy(order):
+def test_particle_filter_update_is_the_bootstrap_step_written_in_numpy(order, bit_generator):
     """Twenty updates of the compiled filter (the 2-state model's written-out propagation,
     or the any-order one) against the same step in NumPy from the same state and the same
-    draws (a copy of the stream): particles, weights and log-weights to round-off, through
-    steps that resample and steps that do not, with observations near and far and lost ones
-    (``None``: the likelihood is flat, the weights only carried)."""
+    draws (a copy of the stream drawn by NumPy's Generator): particles, weights and
+    log-weights to round-off, through steps that resample and steps that do not, with
+    observations near and far and lost ones (``None``: the likelihood is flat, the weights
+    only carried). A PCG64 stream is drawn inside the kernel (carrier_landing.pcg64), any
+    other by NumPy."""
     model = DeckHeaveModel(wave_height_m=3.0) if order == 2 else _oscillators(order)
-    pf = ParticleDeckPredictor(model, DT, 0.05, 300, np.random.default_rng(order))
+    rng = np.random.Generator(bit_generator(order))
+    pf = ParticleDeckPredictor(model, DT, 0.05, 300, rng)
     # A full noise matrix (every model's own is lower-triangular): each term of L_d counts.
     pf.l_d[:] += 0.2 * np.abs(pf.l_d).max() * np.random.default_rng(10).random(pf.l_d.shape)
     a_d, l_d = pf.a_d.copy(), pf.l_d.copy()
@@ -370,6 +424,7 @@ def test_particle_filter_update_is_the_bootstrap_step_written_in_numpy(order):
         np.testing.assert_allclose(np.exp(pf.log_weights), pf.weights, rtol=1e-13, atol=0)
         resampled.append(expected[2])
     assert any(resampled) and not all(resampled)
+    assert (pf._words is not None) == (bit_generator is np.random.PCG64)
 
 
 def test_particle_filter_weight_floor_lets_a_far_particle_come_back():

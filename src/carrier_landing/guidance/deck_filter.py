@@ -1,5 +1,5 @@
 """The deck particle filter's compiled kernels (paper Section 3.1): one bootstrap update
-(propagate, weight, resample), a series of updates with the draws made inside, the
+(propagate, weight, resample), the same with its draws made inside and a series of them, the
 weighted mean and its propagation by ``A_d``. The predictors that call them are in
 :mod:`carrier_landing.guidance.predictors`."""
 
@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from carrier_landing.kernel_cache import njit
+from carrier_landing.pcg64 import fill_standard_normal, next_double
 from carrier_landing.smc import effective_sample_size, normalize_log_weights, systematic_resample
 from carrier_landing.vecmath import FASTMATH
 
@@ -113,21 +114,25 @@ def _equal_weights(log_weights, weights):
 
 
 @njit(cache=True, error_model="numpy")
-def pf_series(particles, log_weights, weights, a_d, l_d, noise, observations, obs_var, rng,
+def pf_step(particles, log_weights, weights, a_d, l_d, noise, observation, obs_var, words,
+            idx, tmp):  # fmt: skip
+    """:func:`pf_update` with its draws made inside from a PCG64 generator's state
+    (:func:`carrier_landing.pcg64.state_words`) in the order of
+    :meth:`~carrier_landing.guidance.predictors.ParticleDeckPredictor.update`'s NumPy
+    draws: the propagation noise in C order (``rng.standard_normal(out=noise)``), then the
+    resampling uniform (``rng.random()``); the same numbers."""
+    fill_standard_normal(words, noise)
+    pf_update(particles, log_weights, weights, a_d, l_d, noise, observation, obs_var,
+              next_double(words), idx, tmp)  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def pf_series(particles, log_weights, weights, a_d, l_d, noise, observations, obs_var, words,
                idx, tmp):  # fmt: skip
-    """The deck particle filter's updates with ``observations`` in turn, the draws made
-    from ``rng`` inside the kernel as
-    :meth:`~carrier_landing.guidance.predictors.ParticleDeckPredictor.update` makes them: the
-    propagation noise row by row (the order of ``rng.standard_normal(out=noise)``), then
-    the resampling uniform (Numba's Generator methods give NumPy's numbers). Passing a
-    Generator to a compiled function costs ~15 us, so the per-step update draws in NumPy."""
+    """:func:`pf_step` with each of ``observations`` in turn (the pre-roll)."""
     for k in range(observations.shape[0]):
-        for i in range(noise.shape[0]):
-            for c in range(noise.shape[1]):
-                noise[i, c] = rng.standard_normal()
-        uniform = rng.random()
-        pf_update(particles, log_weights, weights, a_d, l_d, noise, observations[k], obs_var,
-                   uniform, idx, tmp)  # fmt: skip
+        pf_step(particles, log_weights, weights, a_d, l_d, noise, observations[k], obs_var,
+                words, idx, tmp)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")

@@ -30,10 +30,12 @@ from carrier_landing.guidance.deck_filter import (
     WEIGHT_FLOOR,
     pf_predict,
     pf_series,
+    pf_step,
     pf_update,
     propagate_mean,
     weighted_mean,
 )
+from carrier_landing.pcg64 import state_words
 
 PredictorModel = DeckHeaveModel | LinearDeckModel
 
@@ -94,7 +96,7 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
     """
 
     name = "pf"
-    _compiled_calls = ("_update", "_predict")
+    _compiled_calls = ("_update", "_step", "_predict")
 
     def __init__(
         self,
@@ -115,13 +117,18 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
         self._noise = np.empty((num_particles, n))
         self._idx = np.empty(num_particles, dtype=np.int64)
         self._tmp = np.empty((num_particles, n))
+        self._words = self._words_of = None
         self._resolve_calls()
 
     def _resolve_calls(self) -> None:
-        """The two kernels of every step, called without the dispatcher's type resolution."""
+        """The kernels of every step, called without the dispatcher's type resolution."""
         self._update = entry_point(
             pf_update, self.particles, self.log_weights, self.weights, self.a_d, self.l_d,
             self._noise, 0.0, 1.0, 0.5, self._idx, self._tmp,
+        )  # fmt: skip
+        self._step = entry_point(
+            pf_step, self.particles, self.log_weights, self.weights, self.a_d, self.l_d,
+            self._noise, 0.0, 1.0, np.zeros(4, dtype=np.uint64), self._idx, self._tmp,
         )  # fmt: skip
         self._predict = entry_point(
             pf_predict, self.weights, self.particles, self.a_d, 1, np.empty(2)
@@ -130,28 +137,40 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
     def _loaded(self, state: dict) -> dict:
         if "log_weights" not in state:  # pickled before the filter carried its log-weights
             state = {**state, "log_weights": np.log(np.maximum(state["weights"], WEIGHT_FLOOR))}
-        return state
+        # A copy's view would be a copy of the words, not its generator's state: the view
+        # is taken again from the copy's own generator.
+        return {**state, "_words": None, "_words_of": None}
+
+    def _draw_words(self) -> np.ndarray | None:
+        """The PCG64 state words of ``rng`` (the kernels then draw NumPy's numbers
+        themselves, ~4x faster), or ``None`` (NumPy draws them); taken again whenever
+        ``rng`` is another object than the one they were taken from."""
+        if self._words_of is not self.rng:
+            self._words = state_words(self.rng)
+            self._words_of = self.rng  # keeps the memory the view reads alive
+        return self._words
 
     def update(self, observation: float | None) -> None:
         """Propagate and weight (``None``: no observation, propagate only)."""
+        z = 0.0 if observation is None else float(observation)
+        variance = np.inf if observation is None else self.obs_var
+        words = self._draw_words()
+        if words is not None:
+            self._step(self.particles, self.log_weights, self.weights, self.a_d, self.l_d,
+                       self._noise, z, variance, words, self._idx, self._tmp)  # fmt: skip
+            return
         self.rng.standard_normal(out=self._noise)
-        self._update(
-            self.particles,
-            self.log_weights,
-            self.weights,
-            self.a_d,
-            self.l_d,
-            self._noise,
-            0.0 if observation is None else float(observation),
-            np.inf if observation is None else self.obs_var,
-            self.rng.random(),
-            self._idx,
-            self._tmp,
-        )
+        self._update(self.particles, self.log_weights, self.weights, self.a_d, self.l_d,
+                     self._noise, z, variance, self.rng.random(), self._idx, self._tmp)  # fmt: skip
 
     def update_series(self, observations: np.ndarray) -> None:
         """:meth:`update` with each of ``observations`` in turn, in one compiled loop
-        (the same draws and the same state as the calls one by one)."""
+        where ``rng`` is a PCG64 Generator (the same draws and the same state as the calls
+        one by one)."""
+        words = self._draw_words()
+        if words is None:
+            super().update_series(observations)
+            return
         pf_series(
             self.particles,
             self.log_weights,
@@ -161,7 +180,7 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
             self._noise,
             np.ascontiguousarray(observations, dtype=float),
             self.obs_var,
-            self.rng,
+            words,
             self._idx,
             self._tmp,
         )
