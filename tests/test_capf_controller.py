@@ -156,3 +156,34 @@ def test_a_controller_pickled_with_fewer_diagnostics_loads_with_room_for_all():
     assert {k: v for k, v in info_old.items() if k != "solve_time_s"} == {
         k: v for k, v in info_new.items() if k != "solve_time_s"
     }
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        {},
+        {"jitter": (0.5, 0.2, 0.05, 1e-3, 1e-3, 1e-3), "smoother": "ffbsm"},
+        {"threshold": 1.0, "control_horizon": 3, "resampling": "multinomial",
+         "held_importance_sampling": False},
+        {"improved": False, "threshold": 1.0, "held_importance_sampling": False},
+    ],
+)  # fmt: skip
+def test_the_compiled_draws_are_numpys(options):
+    """With a PCG64 stream the controller draws its moves, its jitter and its resampling
+    uniforms in compiled code (carrier_landing.pcg64); the same controller made to draw
+    through NumPy's Generator gives the same controls and diagnostics, to the bit, over
+    ten steps, and leaves the stream at the same draw."""
+    fast, numpy_drawn = (make_controller(40, 0.02, 0.5, seed=3, **options) for _ in range(2))
+    numpy_drawn._words = lambda rng: None  # as for a generator without state words
+    assert fast._words(fast.rng) is not None
+    observation = observe(start_state(), np.zeros(9))
+    for _ in range(10):
+        u, info = fast.step(observation)
+        u_ref, info_ref = numpy_drawn.step(observation)
+        np.testing.assert_array_equal(u, u_ref)
+        info.pop("solve_time_s"), info_ref.pop("solve_time_s")
+        assert info == info_ref
+    assert fast.rng.bit_generator.state == numpy_drawn.rng.bit_generator.state
+    # Each kind of draw was made: the jitter's normals and the resampling uniforms.
+    assert (fast._noise_x.size > 0) == ("jitter" in options)
+    assert (fast._uniforms.size > 0) == bool(options)  # the defaults never resample

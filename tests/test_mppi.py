@@ -367,3 +367,19 @@ def test_the_control_cost_term_moves_the_weights_of_an_offset_nominal(gamma):
     # far more than the tolerance above (a sign error cannot pass).
     assert 1.5 < ess < 11.0 and 1.5 < ess_flipped < 11.0
     assert np.max(np.abs(flipped[0] - updated[0])) > 0.1 * std
+
+
+def test_the_compiled_draws_are_numpys():
+    """With a PCG64 stream the samples' normals are drawn in compiled code
+    (carrier_landing.pcg64); the controller made to draw through NumPy gives the same
+    controls, to the bit, over eight steps, and leaves the stream at the same draw."""
+    cfg = MppiConfig(num_samples=64, horizon=8)
+    fast, numpy_drawn = _controller(cfg), _controller(cfg)
+    numpy_drawn._words = lambda rng: None  # as for a generator without state words
+    assert fast._words(fast.rng) is not None
+    for controller in (fast, numpy_drawn):
+        controller.reset(TRIM.control())
+    observation = observe(start_state(), np.zeros(9))
+    for _ in range(8):
+        np.testing.assert_array_equal(fast.step(observation)[0], numpy_drawn.step(observation)[0])
+    assert fast.rng.bit_generator.state == numpy_drawn.rng.bit_generator.state

@@ -3,6 +3,9 @@ the generator's state afterwards are NumPy's own, checked against NumPy's Genera
 
 from __future__ import annotations
 
+import copy
+import pickle
+
 import numpy as np
 import pytest
 
@@ -100,3 +103,26 @@ def test_a_layout_other_than_the_reported_state_gets_no_view(monkeypatch):
     as_array = np.ctypeslib.as_array
     monkeypatch.setattr(np.ctypeslib, "as_array", lambda obj: as_array(obj)[[1, 0, 3, 2]])
     assert pcg64.state_words(rng) is None
+
+
+def test_a_words_view_follows_the_generator_it_is_given():
+    """The view is kept for the same generator, taken again for another one (``None`` for
+    a generator without words), and starts empty when copied or unpickled."""
+    first, second = np.random.default_rng(1), np.random.default_rng(2)
+    view = pcg64.WordsView()
+    words = view(first)
+    assert view(first) is words
+    assert np.shares_memory(view(second), pcg64.state_words(second))
+    assert view(np.random.Generator(np.random.SFC64(1))) is None
+    assert np.shares_memory(view(first), pcg64.state_words(first))
+    for copied in (copy.deepcopy(view), pickle.loads(pickle.dumps(view)), copy.copy(view)):
+        assert copied._rng is None and copied._words is None
+
+
+def test_uniform_fills_are_numpys():
+    ours, numpys = _pair(5)
+    words = pcg64.state_words(ours)
+    out = np.empty((300, 3))
+    pcg64.fill_uniform(words, out)
+    np.testing.assert_array_equal(out, numpys.random((300, 3)))
+    assert ours.bit_generator.state == numpys.bit_generator.state

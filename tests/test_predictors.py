@@ -323,7 +323,7 @@ def test_a_copied_or_unpickled_filter_draws_from_its_own_generator():
         np.testing.assert_array_equal(other.particles, pf.particles)
         np.testing.assert_array_equal(other.log_weights, pf.log_weights)
         assert other.rng.bit_generator.state == pf.rng.bit_generator.state
-        assert other._words_of is other.rng
+        assert other._words._rng is other.rng  # its own generator's view
 
 
 def test_a_filter_given_another_generator_draws_from_it():
@@ -341,7 +341,7 @@ def test_a_filter_given_another_generator_draws_from_it():
     twin._update(twin.particles, twin.log_weights, twin.weights, twin.a_d, twin.l_d,
                  twin._noise, 0.4, twin.obs_var, twin.rng.random(), twin._idx,
                  twin._tmp)  # fmt: skip
-    assert pf._words_of is pf.rng
+    assert pf._words._rng is pf.rng
     np.testing.assert_array_equal(pf.particles, twin.particles)
     assert pf.rng.bit_generator.state == twin.rng.bit_generator.state
     assert old_rng.bit_generator.state == old  # the old generator was not drawn from
@@ -424,7 +424,7 @@ def test_particle_filter_update_is_the_bootstrap_step_written_in_numpy(order, bi
         np.testing.assert_allclose(np.exp(pf.log_weights), pf.weights, rtol=1e-13, atol=0)
         resampled.append(expected[2])
     assert any(resampled) and not all(resampled)
-    assert (pf._words is not None) == (bit_generator is np.random.PCG64)
+    assert (pf._words(pf.rng) is not None) == (bit_generator is np.random.PCG64)
 
 
 def test_particle_filter_weight_floor_lets_a_far_particle_come_back():

@@ -49,7 +49,14 @@ from numba.np.random._constants import (
 
 from carrier_landing.kernel_cache import njit
 
-__all__ = ["fill_standard_normal", "next_double", "next_uint64", "state_words"]
+__all__ = [
+    "WordsView",
+    "fill_standard_normal",
+    "fill_uniform",
+    "next_double",
+    "next_uint64",
+    "state_words",
+]
 
 # PCG's default 128-bit multiplier (PCG_DEFAULT_MULTIPLIER_HIGH, _LOW in NumPy's pcg64.h).
 MULTIPLIER = (2549297995355413924 << 64) | 4865540595714422341
@@ -87,6 +94,28 @@ def state_words(rng: np.random.Generator) -> np.ndarray | None:
     if (held[1] << 64 | held[0], held[3] << 64 | held[2]) != (reported["state"], reported["inc"]):
         return None
     return words
+
+
+class WordsView:
+    """The state words of the generator it is called with (:func:`state_words`), kept
+    while it is called with the same object and taken again for another one. A copy or an
+    unpickled view starts empty: a copied view would hold a copy of the words, not the
+    state of the copied generator."""
+
+    __slots__ = ("_rng", "_words")
+
+    def __init__(self):
+        self._rng = None
+        self._words = None
+
+    def __call__(self, rng) -> np.ndarray | None:
+        if rng is not self._rng:
+            self._words = state_words(rng)
+            self._rng = rng  # keeps the memory the view reads alive
+        return self._words
+
+    def __reduce__(self):
+        return (WordsView, ())
 
 
 @intrinsic
@@ -181,3 +210,12 @@ def fill_standard_normal(words, out):
         if not accepted:
             x = _rejected(words, layer, magnitude, x)
         flat[i] = x
+
+
+@njit(cache=True)
+def fill_uniform(words, out):
+    """Fill ``out`` (C order) with the next uniforms on ``[0, 1)``, as
+    ``rng.random(out=out)`` does."""
+    flat = out.reshape(out.size)
+    for i in range(flat.size):
+        flat[i] = np.float64(_step(words) >> uint64(11)) * _TO_DOUBLE

@@ -42,7 +42,7 @@ import time
 import numpy as np
 
 from carrier_landing.compiled import CompiledCalls, entry_point
-from carrier_landing.control.capf_kernel import capf_kernel, resampling_stages
+from carrier_landing.control.capf_kernel import capf_kernel, draw_solve_numbers, resampling_stages
 from carrier_landing.control.capf_types import (
     INFO_NAMES,
     INPUTS_HARD,
@@ -61,6 +61,7 @@ from carrier_landing.control.capf_types import (
 from carrier_landing.control.interface import Observation, copy_observation
 from carrier_landing.control.problem import project_control
 from carrier_landing.control.rollout import check_paired_state_barrier, paired_state_barrier_exact
+from carrier_landing.pcg64 import WordsView
 
 __all__ = [
     "CONTROLLER_INFO_NAMES",
@@ -151,7 +152,7 @@ class CapfController(CompiledCalls):
 
     name = "capf"
     info_names = CONTROLLER_INFO_NAMES
-    _compiled_calls = ("_kernel",)  # pickles without it (compiled.CompiledCalls)
+    _compiled_calls = ("_kernel", "_draw")  # pickles without them (compiled.CompiledCalls)
 
     def __init__(
         self,
@@ -177,6 +178,7 @@ class CapfController(CompiledCalls):
         self.jitter = np.array(state_jitter, dtype=float)
         self._use_jitter = bool(np.any(self.jitter > 0))
         self.__dict__.update(self._buffers(settings))
+        self._words = WordsView()  # the kernels draw NumPy's numbers themselves (pcg64)
         self._resolve_calls()
 
     def _buffers(self, settings: CapfSettings) -> dict[str, np.ndarray]:
@@ -202,6 +204,8 @@ class CapfController(CompiledCalls):
         workspace = state["workspace"]
         if workspace.info.shape != (NUM_INFO,):  # pickled before the kernel had NUM_INFO
             state = {**state, "workspace": workspace._replace(info=np.zeros(NUM_INFO))}
+        if "_words" not in state:  # pickled before the draws were compiled
+            state = {**state, "_words": WordsView()}
         return state
 
     def _check_sizes(self) -> None:
@@ -252,6 +256,8 @@ class CapfController(CompiledCalls):
         capf_kernel(scratch, p, self.aircraft, inputs, allocate_workspace(2, 1))
         # Called without the dispatcher's type resolution of the NamedTuples (~10 us).
         self._kernel = entry_point(capf_kernel, scratch, p, self.aircraft, inputs, self.workspace)
+        self._draw = entry_point(draw_solve_numbers, np.zeros(4, dtype=np.uint64),
+                                 self._noise_u, self._noise_x, self._uniforms)  # fmt: skip
 
     def reset(self, initial_control: np.ndarray) -> None:
         """Start a run: the temperature goes back to its initial value (the previous
@@ -270,11 +276,15 @@ class CapfController(CompiledCalls):
             self._resolve_calls()
         copy_observation(observation, self._state, self._last_control, self._deck, self.horizon)
         rng = self.rng
-        rng.standard_normal(out=self._noise_u)
-        if self._use_jitter:
-            rng.standard_normal(out=self._noise_x)
-        if self._uniforms.size:
-            rng.random(out=self._uniforms)
+        words = self._words(rng)
+        if words is not None:  # the same numbers as NumPy's calls below, ~3x faster
+            self._draw(words, self._noise_u, self._noise_x, self._uniforms)
+        else:
+            rng.standard_normal(out=self._noise_u)
+            if self._use_jitter:
+                rng.standard_normal(out=self._noise_x)
+            if self._uniforms.size:
+                rng.random(out=self._uniforms)
         inputs = CapfInputs(
             self.temperature,
             self._state,

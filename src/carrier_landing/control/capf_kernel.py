@@ -57,6 +57,7 @@ from carrier_landing.control.capf_types import (
 )
 from carrier_landing.control.problem import control_violation, project_control, state_margins
 from carrier_landing.kernel_cache import njit
+from carrier_landing.pcg64 import fill_standard_normal, fill_uniform
 from carrier_landing.smc import (
     effective_sample_size,
     multinomial_resample,
@@ -151,6 +152,17 @@ def resampling_can_help(s, t, use_jitter):
     ):
         return False
     return True
+
+
+@njit(cache=True)
+def draw_solve_numbers(words, noise_u, noise_x, uniforms):
+    """A solve's random numbers from a PCG64 generator's state words
+    (:func:`carrier_landing.pcg64.state_words`), in the order and with the values of
+    NumPy's ``standard_normal(out=noise_u)``, ``standard_normal(out=noise_x)``,
+    ``random(out=uniforms)`` (an empty array draws nothing)."""
+    fill_standard_normal(words, noise_u)
+    fill_standard_normal(words, noise_x)
+    fill_uniform(words, uniforms)
 
 
 def resampling_stages(settings, use_jitter: bool) -> int:

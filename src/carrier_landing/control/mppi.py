@@ -38,6 +38,7 @@ from carrier_landing.control.mppi_kernel import (
 )
 from carrier_landing.control.problem import input_violation
 from carrier_landing.control.rollout import check_paired_state_barrier, paired_state_barrier_exact
+from carrier_landing.pcg64 import WordsView, fill_standard_normal
 
 __all__ = [
     "MPPI_CONTROLLER_INFO_NAMES",
@@ -98,7 +99,7 @@ class MppiController(CompiledCalls):
 
     name = "mppi"
     info_names = MPPI_CONTROLLER_INFO_NAMES
-    _compiled_calls = ("_kernel",)  # pickles without it (compiled.CompiledCalls)
+    _compiled_calls = ("_kernel", "_fill")  # pickles without them (compiled.CompiledCalls)
 
     def __init__(
         self,
@@ -126,8 +127,14 @@ class MppiController(CompiledCalls):
         self._deck = np.zeros(h + 1)
         self._noise = np.zeros((k, h, 2))
         self.workspace = allocate_mppi_workspace(k, h)
+        self._words = WordsView()  # the samples' normals drawn compiled (pcg64)
         self.reset(np.array([problem.delta_e_trim, problem.delta_t_trim]))
         self._resolve_calls()
+
+    def _loaded(self, state: dict) -> dict:
+        if "_words" not in state:  # pickled before the draws were compiled
+            state = {**state, "_words": WordsView()}
+        return state
 
     def _resolve_calls(self) -> None:
         """Run the kernel once on a scratch two-sample, one-step iteration with the argument
@@ -149,6 +156,7 @@ class MppiController(CompiledCalls):
         mppi_kernel(scratch, p, self.aircraft, inputs, allocate_mppi_workspace(2, 1))
         # Called without the dispatcher's type resolution of the NamedTuples.
         self._kernel = entry_point(mppi_kernel, scratch, p, self.aircraft, inputs, self.workspace)
+        self._fill = entry_point(fill_standard_normal, np.zeros(4, dtype=np.uint64), self._noise)
 
     def reset(self, initial_control: np.ndarray) -> None:
         """Start a run: the nominal sequence holds ``initial_control`` at every step, so do
@@ -168,7 +176,11 @@ class MppiController(CompiledCalls):
         start = time.perf_counter()
         copy_observation(observation, self._state, self._last_control, self._deck, self.horizon)
         self._history[1] = self._last_control  # (u_{k-2}, u_{k-1})
-        self.rng.standard_normal(out=self._noise)
+        words = self._words(self.rng)
+        if words is not None:  # NumPy's numbers, drawn ~3x faster (pcg64)
+            self._fill(words, self._noise)
+        else:
+            self.rng.standard_normal(out=self._noise)
         inputs = MppiInputs(
             temperature=self.temperature,
             state=self._state,

@@ -35,7 +35,7 @@ from carrier_landing.guidance.deck_filter import (
     propagate_mean,
     weighted_mean,
 )
-from carrier_landing.pcg64 import state_words
+from carrier_landing.pcg64 import WordsView
 
 PredictorModel = DeckHeaveModel | LinearDeckModel
 
@@ -117,7 +117,7 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
         self._noise = np.empty((num_particles, n))
         self._idx = np.empty(num_particles, dtype=np.int64)
         self._tmp = np.empty((num_particles, n))
-        self._words = self._words_of = None
+        self._words = WordsView()
         self._resolve_calls()
 
     def _resolve_calls(self) -> None:
@@ -137,24 +137,15 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
     def _loaded(self, state: dict) -> dict:
         if "log_weights" not in state:  # pickled before the filter carried its log-weights
             state = {**state, "log_weights": np.log(np.maximum(state["weights"], WEIGHT_FLOOR))}
-        # A copy's view would be a copy of the words, not its generator's state: the view
-        # is taken again from the copy's own generator.
-        return {**state, "_words": None, "_words_of": None}
-
-    def _draw_words(self) -> np.ndarray | None:
-        """The PCG64 state words of ``rng`` (the kernels then draw NumPy's numbers
-        themselves, ~4x faster), or ``None`` (NumPy draws them); taken again whenever
-        ``rng`` is another object than the one they were taken from."""
-        if self._words_of is not self.rng:
-            self._words = state_words(self.rng)
-            self._words_of = self.rng  # keeps the memory the view reads alive
-        return self._words
+        if "_words" not in state:  # pickled before the kernels drew the numbers themselves
+            state = {**state, "_words": WordsView()}
+        return state
 
     def update(self, observation: float | None) -> None:
         """Propagate and weight (``None``: no observation, propagate only)."""
         z = 0.0 if observation is None else float(observation)
         variance = np.inf if observation is None else self.obs_var
-        words = self._draw_words()
+        words = self._words(self.rng)  # None: NumPy draws
         if words is not None:
             self._step(self.particles, self.log_weights, self.weights, self.a_d, self.l_d,
                        self._noise, z, variance, words, self._idx, self._tmp)  # fmt: skip
@@ -167,7 +158,7 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
         """:meth:`update` with each of ``observations`` in turn, in one compiled loop
         where ``rng`` is a PCG64 Generator (the same draws and the same state as the calls
         one by one)."""
-        words = self._draw_words()
+        words = self._words(self.rng)
         if words is None:
             super().update_series(observations)
             return
