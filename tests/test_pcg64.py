@@ -126,3 +126,9 @@ def test_uniform_fills_are_numpys():
     pcg64.fill_uniform(words, out)
     np.testing.assert_array_equal(out, numpys.random((300, 3)))
     assert ours.bit_generator.state == numpys.bit_generator.state
+
+
+def test_without_the_ziggurat_tables_no_view_is_given(monkeypatch):
+    """Where Numba does not ship NumPy's tables, every generator draws through NumPy."""
+    monkeypatch.setattr(pcg64, "TABLES", False)
+    assert pcg64.state_words(np.random.default_rng(1)) is None

@@ -2,12 +2,12 @@
 
 Why: the deck particle filter draws 400 standard normals a control step and 1.2 million in
 its pre-roll. NumPy's ``Generator.standard_normal`` costs ~11-17 ns a value on the 2-core
-machine, and a Generator passed to a compiled function costs ~10-15 us a call to unbox;
-Numba's own Generator methods call the bit generator through a function pointer and flip
-the sign by a branch that is mispredicted half the time (~10 ns a value). Here the
-generator's state is read and written in place, as four 64-bit words, by compiled code
-that steps it with one 128-bit multiply-add, and the normal is NumPy's ziggurat with a
-branch-free sign: ~4 ns a value (``docs/performance.md``).
+machine, a call of it ~1 us more, and a Generator passed to a compiled function costs
+~10-15 us a call to unbox; Numba's own Generator methods call the bit generator through a
+function pointer and apply the sign by a branch that is mispredicted half the time
+(~10 ns a value). Here the generator's state is read and written in place, as four 64-bit
+words, by compiled code that steps it with one 128-bit multiply-add, and the normal is
+NumPy's ziggurat with a branch-free sign: 3.6-5.5 ns a value (``docs/performance.md``).
 
 What is reproduced, from NumPy's sources (``numpy/random/src/pcg64/pcg64.h``,
 ``numpy/random/src/distributions/distributions.c``):
@@ -23,12 +23,13 @@ What is reproduced, from NumPy's sources (``numpy/random/src/pcg64/pcg64.h``,
 
 :func:`state_words` gives the view only for a :class:`numpy.random.PCG64` generator whose
 memory holds the state and increment as NumPy's Python-level ``state`` reports them (the
-layout of a build with 128-bit integers); anything else gives ``None``, and callers then
-draw through NumPy as before. ``tests/test_pcg64.py`` compares millions of draws, the tail
-and the wedge included, and the generator's state afterwards, with NumPy's.
+layout of a build with 128-bit integers), and only while Numba ships the ziggurat's
+tables; anything else gives ``None``, and callers then draw through NumPy as before.
+``tests/test_pcg64.py`` compares millions of draws, the tail and the wedge included, and
+the generator's state afterwards, with NumPy's.
 
-The kernels do not take the bit generator's lock: use them only on a generator that one
-object owns (the deck filter's stream of :mod:`carrier_landing.environment.streams`).
+The kernels do not take the bit generator's lock: use them on a generator that one object
+owns, as each stream of a run is (:mod:`carrier_landing.environment.streams`).
 """
 
 from __future__ import annotations
@@ -39,15 +40,21 @@ import numpy as np
 from llvmlite import ir
 from numba import types, uint64
 from numba.extending import intrinsic
-from numba.np.random._constants import (
-    fi_double,
-    ki_double,
-    wi_double,
-    ziggurat_nor_inv_r,
-    ziggurat_nor_r,
-)
 
 from carrier_landing.kernel_cache import njit
+
+try:  # NumPy's ziggurat tables as Numba ships them (for its own Generator methods)
+    from numba.np.random._constants import (
+        fi_double,
+        ki_double,
+        wi_double,
+        ziggurat_nor_inv_r,
+        ziggurat_nor_r,
+    )
+except ImportError:  # a Numba without them: no view is given, NumPy draws everything
+    fi_double = ki_double = wi_double = np.zeros(256)
+    ziggurat_nor_inv_r = ziggurat_nor_r = 0.0
+TABLES = bool(ki_double.any())
 
 __all__ = [
     "WordsView",
@@ -78,7 +85,7 @@ def state_words(rng: np.random.Generator) -> np.ndarray | None:
 
     The view is valid while ``rng`` lives: keep a reference to ``rng`` with it, and never
     pickle or copy it (a copy is not the generator's state)."""
-    if not isinstance(rng, np.random.Generator):
+    if not (TABLES and isinstance(rng, np.random.Generator)):
         return None
     bit_generator = rng.bit_generator
     if type(bit_generator) is not np.random.PCG64:
