@@ -9,6 +9,8 @@ forward stage gives the same numbers on one core and on all.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -187,3 +189,17 @@ def test_the_compiled_draws_are_numpys(options):
     # Each kind of draw was made: the jitter's normals and the resampling uniforms.
     assert (fast._noise_x.size > 0) == ("jitter" in options)
     assert (fast._uniforms.size > 0) == bool(options)  # the defaults never resample
+
+
+def test_a_controller_pickled_before_the_compiled_draws_steps_on_alike():
+    """A controller pickled without a view of its stream's words (an earlier layout)
+    loads and steps as the original does."""
+    c = make_controller(30, 0.02, 0.5, seed=8)
+    state = c.__getstate__()
+    del state["_words"]
+    old = CapfController.__new__(CapfController)
+    old.__setstate__(copy.deepcopy(state))
+    observation = observe(start_state(), np.zeros(9))
+    for _ in range(3):
+        np.testing.assert_array_equal(old.step(observation)[0], c.step(observation)[0])
+    assert old._words(old.rng) is not None

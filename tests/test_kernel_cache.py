@@ -248,3 +248,55 @@ def test_every_cached_kernel_takes_njit_from_the_locked_cache(path):
     assert ("carrier_landing.kernel_cache", "njit") in imported
     assert ("numba", "njit") not in imported
     assert not any(isinstance(n, ast.Attribute) and n.attr == "njit" for n in ast.walk(tree))
+
+
+def test_a_package_kernel_is_cached_against_every_file_of_the_package():
+    """Numba compares only a function's own file; the package's kernels are stamped with
+    the whole package as well (a kernel whose callee's file changed ran stale code, and a
+    cached caller of a parallel callee compiled elsewhere crashed). A function outside the
+    package keeps Numba's own stamp."""
+    from numba import njit as numba_njit
+
+    from carrier_landing.guidance import deck_filter
+    from carrier_landing.kernel_cache import package_stamp
+
+    stamp = deck_filter.pf_step._cache._impl.locator.get_source_stamp()
+    assert isinstance(stamp, tuple) and stamp[1] == package_stamp()
+
+    @numba_njit(cache=True)
+    def outside(x):
+        return x + 1
+
+    assert outside._cache._impl.locator.get_source_stamp() != stamp
+    assert not (isinstance(outside._cache._impl.locator.get_source_stamp(), tuple)
+                and package_stamp() in outside._cache._impl.locator.get_source_stamp())  # fmt: skip
+
+
+def test_the_package_stamp_changes_with_any_file_of_it(tmp_path, monkeypatch):
+    """Touching one file, or changing its size, gives another digest; files that are not
+    Python do not count."""
+    from carrier_landing import kernel_cache
+
+    (tmp_path / "sub").mkdir()
+    for name in ("a.py", "sub/b.py", "notes.txt"):
+        (tmp_path / name).write_text("x = 1\n")
+    monkeypatch.setattr(kernel_cache, "_PACKAGE", str(tmp_path))
+
+    def stamp():
+        kernel_cache.package_stamp.cache_clear()
+        return kernel_cache.package_stamp()
+
+    try:
+        first = stamp()
+        assert stamp() == first
+        (tmp_path / "notes.txt").write_text("longer text\n")
+        assert stamp() == first
+        st = (tmp_path / "sub/b.py").stat()
+        os.utime(tmp_path / "sub/b.py", ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
+        touched = stamp()
+        assert touched != first
+        (tmp_path / "a.py").write_text("x = 10\n")
+        assert stamp() not in (first, touched)
+    finally:
+        monkeypatch.undo()
+        kernel_cache.package_stamp.cache_clear()

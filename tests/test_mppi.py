@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -383,3 +384,18 @@ def test_the_compiled_draws_are_numpys():
     for _ in range(8):
         np.testing.assert_array_equal(fast.step(observation)[0], numpy_drawn.step(observation)[0])
     assert fast.rng.bit_generator.state == numpy_drawn.rng.bit_generator.state
+
+
+def test_a_controller_pickled_before_the_compiled_draws_steps_on_alike():
+    """An MPPI controller pickled without a view of its stream's words (an earlier
+    layout) loads and steps as the original does."""
+    c = _controller(MppiConfig(num_samples=32, horizon=8))
+    c.reset(TRIM.control())
+    state = c.__getstate__()
+    del state["_words"]
+    old = MppiController.__new__(MppiController)
+    old.__setstate__(copy.deepcopy(state))
+    observation = observe(start_state(), np.zeros(9))
+    for _ in range(3):
+        np.testing.assert_array_equal(old.step(observation)[0], c.step(observation)[0])
+    assert old._words(old.rng) is not None

@@ -4,10 +4,14 @@ the generator's state afterwards are NumPy's own, checked against NumPy's Genera
 from __future__ import annotations
 
 import copy
+import gc
+import itertools
 import pickle
+import sys
 
 import numpy as np
 import pytest
+from numba.core.errors import TypingError
 
 from carrier_landing import pcg64
 from carrier_landing.pcg64 import _KI, _MANTISSA
@@ -132,3 +136,91 @@ def test_without_the_ziggurat_tables_no_view_is_given(monkeypatch):
     """Where Numba does not ship NumPy's tables, every generator draws through NumPy."""
     monkeypatch.setattr(pcg64, "TABLES", False)
     assert pcg64.state_words(np.random.default_rng(1)) is None
+
+
+def test_the_view_keeps_its_generator_alive():
+    """The view holds a reference to its generator (the memory it reads is the
+    generator's), and lets it go with the view."""
+    rng = np.random.default_rng(1)
+    before = sys.getrefcount(rng)
+    words = pcg64.state_words(rng)
+    assert sys.getrefcount(rng) == before + 1
+    del words
+    gc.collect()
+    assert sys.getrefcount(rng) == before
+
+
+def test_what_the_fills_would_get_wrong_is_refused():
+    """NumPy refuses a float32 or an integer ``out``; so do the fills (a typing error),
+    and a read-only or non-C-ordered ``out``, words that are strided, read-only or of
+    another size than four."""
+    rng = np.random.default_rng(2)
+    words = pcg64.state_words(rng)
+    fills = (pcg64.fill_standard_normal, pcg64.fill_uniform)
+    wrong_outs = [np.empty(3, np.float32), np.empty(3, np.int64), np.empty((3, 2), order="F"),
+                  _read_only(np.empty(3))]  # fmt: skip
+    for fill, out in itertools.product(fills, wrong_outs):
+        with pytest.raises(TypingError):
+            fill(words, out)
+    strided = np.zeros(8, np.uint64)[::2]
+    for bad in (strided, _read_only(np.zeros(4, np.uint64))):
+        with pytest.raises(TypingError):
+            pcg64.fill_standard_normal(bad, np.empty(3))
+    for call in (lambda w: pcg64.fill_uniform(w, np.empty(3)), pcg64.next_uint64,
+                 pcg64.next_double):  # fmt: skip
+        with pytest.raises(ValueError, match="4 state words"):
+            call(np.zeros(2, np.uint64))
+    assert rng.bit_generator.state == np.random.default_rng(2).bit_generator.state
+
+
+def _read_only(array):
+    array.setflags(write=False)
+    return array
+
+
+def test_a_generator_subclass_gets_no_view():
+    class Drawing(np.random.Generator):
+        def standard_normal(self, *args, **kwargs):
+            return 0.0
+
+    assert pcg64.state_words(Drawing(np.random.PCG64(1))) is None
+
+
+def test_a_words_view_follows_a_generator_given_another_bit_generator():
+    rng = np.random.default_rng(1)
+    view = pcg64.WordsView()
+    first = view(rng)
+    rng.__init__(np.random.PCG64(2))  # the same Generator object, another bit generator
+    words = view(rng)
+    assert not np.shares_memory(words, first)
+    assert np.shares_memory(words, pcg64.state_words(rng))
+
+
+def _state_before(output: int, increment: int) -> int:
+    """The PCG64 state whose next step outputs ``output`` (the new state's high word has
+    its top six bits zero, so XSL-RR does not rotate: low = output ^ high)."""
+    high = 0x0123456789ABCDEF
+    after = high << 64 | (output ^ high)
+    return ((after - increment) * pow(pcg64.MULTIPLIER, -1, 1 << 128)) % (1 << 128)
+
+
+@pytest.mark.parametrize("layer", [0, 1, 2, 77, 128, 254, 255])
+def test_normals_at_the_edges_of_the_rectangles_are_numpys(layer):
+    """Draws whose magnitude is the layer's bound, one below and one above it, with
+    either sign (the accept test's comparison, the wedge and the tail decided at its
+    edge), from states made to give them: NumPy's numbers, then the same stream."""
+    bound = int(_KI[layer])
+    for magnitude, sign in itertools.product((bound - 1, bound, bound + 1, 0), (0, 1)):
+        magnitude = min(max(magnitude, 0), _MANTISSA)
+        output = layer | sign << 8 | magnitude << 9
+        ours, numpys = _pair(3)
+        state = numpys.bit_generator.state
+        state["state"]["state"] = _state_before(output, state["state"]["inc"])
+        numpys.bit_generator.state = state
+        ours.bit_generator.state = state
+        assert numpys.bit_generator.random_raw() == output  # the state made gives it
+        numpys.bit_generator.state = state
+        out = np.empty(3)
+        pcg64.fill_standard_normal(pcg64.state_words(ours), out)
+        np.testing.assert_array_equal(out, numpys.standard_normal(3))
+        assert ours.bit_generator.state == numpys.bit_generator.state

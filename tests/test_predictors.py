@@ -460,3 +460,34 @@ def test_particle_filter_without_a_finite_likelihood_weights_the_particles_equal
     np.testing.assert_array_equal(pf.weights, np.full(40, 1 / 40))
     np.testing.assert_allclose(pf.log_weights, np.full(40, -math.log(40)), rtol=1e-15)
     assert np.all(np.isfinite(pf.particles))
+
+
+def test_a_series_from_another_bit_generator_is_the_updates_one_by_one():
+    """With a generator that has no state words (SFC64) the pre-roll goes through NumPy's
+    draws one update at a time: where the updates one by one leave the filter."""
+    one, series = (ParticleDeckPredictor(DeckHeaveModel(wave_height_m=3.0), DT, 0.05, 100,
+                                         np.random.Generator(np.random.SFC64(4)))
+                   for _ in range(2))  # fmt: skip
+    observations = 0.5 * np.sin(0.1 * np.arange(60))
+    for z in observations:
+        one.update(z)
+    series.update_series(observations)
+    assert series._words(series.rng) is None
+    np.testing.assert_array_equal(series.particles, one.particles)
+    assert series.rng.random() == one.rng.random()  # the streams stand at the same draw
+
+
+def test_a_filter_pickled_before_the_compiled_draws_steps_on_alike():
+    """A filter pickled without a view of its words (an earlier layout) loads, takes its
+    view, and steps as the original does."""
+    pf = _pf()
+    pf.update(0.2)
+    state = pf.__getstate__()
+    del state["_words"]
+    old = ParticleDeckPredictor.__new__(ParticleDeckPredictor)
+    old.__setstate__(copy.deepcopy(state))
+    for z in (0.1, -0.3, 0.25):
+        pf.update(z)
+        old.update(z)
+    np.testing.assert_array_equal(old.particles, pf.particles)
+    assert old._words(old.rng) is not None

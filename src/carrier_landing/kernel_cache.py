@@ -36,6 +36,8 @@ released; compiles are serialised by Numba's compiler lock).
 from __future__ import annotations
 
 import contextlib
+import functools
+import hashlib
 import os
 from collections.abc import Iterator
 
@@ -47,7 +49,9 @@ try:
 except ImportError:  # pragma: no cover - not POSIX
     fcntl = None
 
-__all__ = ["install", "lock_path", "njit"]
+__all__ = ["install", "lock_path", "njit", "package_stamp"]
+
+_PACKAGE = os.path.dirname(os.path.abspath(__file__))
 
 _INSTALLED = "_carrier_landing_locked"
 
@@ -88,10 +92,49 @@ def _locked(index_path: str, *, exclusive: bool) -> Iterator[None]:
             os.close(fd)  # closing the descriptor releases the lock
 
 
+@functools.cache
+def package_stamp() -> str:
+    """A digest of every Python file of the package (relative path, modification time,
+    size), taken once per process."""
+    entries = []
+    for folder, dirs, files in os.walk(_PACKAGE):
+        dirs[:] = [d for d in dirs if d != "__pycache__"]
+        for name in (f for f in files if f.endswith(".py")):
+            path = os.path.join(folder, name)
+            st = os.stat(path)
+            entries.append(f"{os.path.relpath(path, _PACKAGE)}|{st.st_mtime_ns}|{st.st_size}")
+    digest = hashlib.sha256(";".join(sorted(entries)).encode())
+    return digest.hexdigest()
+
+
+def _stamp_with_the_package(locator_class) -> None:
+    """A kernel of the package is cached against its own file and every other file of the
+    package: Numba compares only the function's own file, so a kernel whose callee's file
+    changed loaded stale machine code, and a cached caller of a parallel callee compiled in
+    another process crashed the next process (both seen; issue 13's fifteenth session)."""
+    own = locator_class.get_source_stamp
+
+    def get_source_stamp(self):
+        stamp = own(self)
+        path = os.path.abspath(getattr(self, "_py_file", ""))
+        try:
+            inside = os.path.commonpath([path, _PACKAGE]) == _PACKAGE
+        except ValueError:  # another drive
+            inside = False
+        return (stamp, package_stamp()) if inside else stamp
+
+    locator_class.get_source_stamp = get_source_stamp
+
+
 def install() -> None:
-    """Guard every Numba index file's saves and loads with a lock (idempotent)."""
+    """Guard every Numba index file's saves and loads with a lock, and cache the package's
+    kernels against the whole package's files (idempotent)."""
     cls = caching.IndexDataCacheFile
-    if fcntl is None or getattr(cls, _INSTALLED, False):
+    if getattr(cls, _INSTALLED, False):
+        return
+    _stamp_with_the_package(caching._SourceFileBackedLocatorMixin)
+    if fcntl is None:
+        setattr(cls, _INSTALLED, True)
         return
     save, load, flush = cls.save, cls.load, cls.flush
 

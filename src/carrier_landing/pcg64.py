@@ -39,7 +39,7 @@ import ctypes
 import numpy as np
 from llvmlite import ir
 from numba import types, uint64
-from numba.extending import intrinsic
+from numba.extending import intrinsic, overload
 
 from carrier_landing.kernel_cache import njit
 
@@ -83,9 +83,9 @@ def state_words(rng: np.random.Generator) -> np.ndarray | None:
     increment low, high) in the generator's own memory, or ``None`` where ``rng`` is not a
     PCG64 Generator or its memory does not hold them that way.
 
-    The view is valid while ``rng`` lives: keep a reference to ``rng`` with it, and never
-    pickle or copy it (a copy is not the generator's state)."""
-    if not (TABLES and isinstance(rng, np.random.Generator)):
+    The view keeps ``rng`` alive; never pickle or copy it (a copy is not the generator's
+    state). A subclass of Generator gets none (it may draw otherwise)."""
+    if not (TABLES and type(rng) is np.random.Generator):
         return None
     bit_generator = rng.bit_generator
     if type(bit_generator) is not np.random.PCG64:
@@ -95,7 +95,9 @@ def state_words(rng: np.random.Generator) -> np.ndarray | None:
     address = ctypes.c_void_p.from_address(bit_generator.ctypes.state_address).value
     if not address:
         return None
-    words = np.ctypeslib.as_array((ctypes.c_uint64 * _WORDS).from_address(address))
+    memory = (ctypes.c_uint64 * _WORDS).from_address(address)
+    memory.owner = rng  # the view's base: the generator lives as long as the view
+    words = np.ctypeslib.as_array(memory)
     reported = bit_generator.state["state"]
     held = [int(w) for w in words]
     if (held[1] << 64 | held[0], held[3] << 64 | held[2]) != (reported["state"], reported["inc"]):
@@ -105,20 +107,19 @@ def state_words(rng: np.random.Generator) -> np.ndarray | None:
 
 class WordsView:
     """The state words of the generator it is called with (:func:`state_words`), kept
-    while it is called with the same object and taken again for another one. A copy or an
-    unpickled view starts empty: a copied view would hold a copy of the words, not the
-    state of the copied generator."""
+    while it is called with the same generator holding the same bit generator, taken again
+    otherwise. A copy or an unpickled view starts empty: a copied view would hold a copy of
+    the words, not the state of the copied generator."""
 
-    __slots__ = ("_rng", "_words")
+    __slots__ = ("_bit_generator", "_rng", "_words")
 
     def __init__(self):
-        self._rng = None
-        self._words = None
+        self._rng = self._bit_generator = self._words = None
 
     def __call__(self, rng) -> np.ndarray | None:
-        if rng is not self._rng:
+        if rng is not self._rng or rng.bit_generator is not self._bit_generator:
             self._words = state_words(rng)
-            self._rng = rng  # keeps the memory the view reads alive
+            self._rng, self._bit_generator = rng, getattr(rng, "bit_generator", None)
         return self._words
 
     def __reduce__(self):
@@ -128,8 +129,14 @@ class WordsView:
 @intrinsic
 def _step(typingctx, words):
     """Advance the PCG64 state held in ``words`` by one and return its 64-bit output."""
-    if not (isinstance(words, types.Array) and words.dtype == types.uint64):
-        return None
+    if not (
+        isinstance(words, types.Array)
+        and words.dtype == types.uint64
+        and words.ndim == 1
+        and words.layout == "C"
+        and words.mutable
+    ):
+        return None  # a typing error: only a view of state_words' kind is stepped
     sig = types.uint64(words)
 
     def codegen(context, builder, signature, args):
@@ -158,16 +165,25 @@ def _step(typingctx, words):
     return sig, codegen
 
 
+@njit(cache=True, inline="always")
+def _uniform(words):
+    return np.float64(_step(words) >> uint64(11)) * _TO_DOUBLE
+
+
 @njit(cache=True)
 def next_uint64(words):
     """The generator's next 64-bit output (``bit_generator.random_raw()``)."""
+    if words.size != _WORDS:
+        raise ValueError("words must be the 4 state words of pcg64.state_words")
     return _step(words)
 
 
 @njit(cache=True)
 def next_double(words):
     """The next uniform on ``[0, 1)`` (``Generator.random()``)."""
-    return np.float64(_step(words) >> uint64(11)) * _TO_DOUBLE
+    if words.size != _WORDS:
+        raise ValueError("words must be the 4 state words of pcg64.state_words")
+    return _uniform(words)
 
 
 @njit(cache=True, inline="always")
@@ -192,13 +208,13 @@ def _rejected(words, layer, magnitude, x):
     while True:
         if layer == 0:  # the tail beyond r
             while True:
-                xx = -_TAIL_INV_R * np.log1p(-next_double(words))
-                yy = -np.log1p(-next_double(words))
+                xx = -_TAIL_INV_R * np.log1p(-_uniform(words))
+                yy = -np.log1p(-_uniform(words))
                 if yy + yy > xx * xx:
                     if (magnitude >> uint64(8)) & uint64(1):
                         return -(_TAIL_R + xx)
                     return _TAIL_R + xx
-        wedge = (_FI[layer - 1] - _FI[layer]) * next_double(words) + _FI[layer]
+        wedge = (_FI[layer - 1] - _FI[layer]) * _uniform(words) + _FI[layer]
         if wedge < np.exp(-0.5 * x * x):
             return x
         layer, magnitude, x, accepted = _layer_draw(words)
@@ -206,11 +222,35 @@ def _rejected(words, layer, magnitude, x):
             return x
 
 
+def _check(words, out):
+    """Refuse what the fills would get wrong: ``out`` other than a writeable C-ordered
+    float64 array (NumPy raises for other dtypes; a compiled fill would convert), or
+    ``words`` of another size than four."""
+
+
+@overload(_check)
+def _check_types(words, out):
+    if not (
+        isinstance(out, types.Array)
+        and out.dtype == types.float64
+        and out.layout == "C"
+        and out.mutable
+    ):
+        return None  # a typing error naming _check and the argument types
+
+    def impl(words, out):
+        if words.size != _WORDS:
+            raise ValueError("words must be the 4 state words of pcg64.state_words")
+
+    return impl
+
+
 @njit(cache=True)
 def fill_standard_normal(words, out):
     """Fill ``out`` (C order) with the next standard normals, as
     ``rng.standard_normal(out=out)`` does: NumPy's ziggurat (the accepted draw written
     out in the loop; a function with an early return inlined here ran at half the speed)."""
+    _check(words, out)
     flat = out.reshape(out.size)
     for i in range(flat.size):
         layer, magnitude, x, accepted = _layer_draw(words)
@@ -223,6 +263,7 @@ def fill_standard_normal(words, out):
 def fill_uniform(words, out):
     """Fill ``out`` (C order) with the next uniforms on ``[0, 1)``, as
     ``rng.random(out=out)`` does."""
+    _check(words, out)
     flat = out.reshape(out.size)
     for i in range(flat.size):
-        flat[i] = np.float64(_step(words) >> uint64(11)) * _TO_DOUBLE
+        flat[i] = _uniform(words)
