@@ -9,14 +9,13 @@ forward stage gives the same numbers on one core and on all.
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 import pytest
 
 from capf_oracles import PRESET, PROBLEM, make_controller, observe, start_state
 from carrier_landing.control.capf import INFO_NAMES, CapfController
 from carrier_landing.control.interface import Controller, check_controller
+from layouts import loaded_without
 
 
 @pytest.mark.parametrize("vectorised", [False, True])
@@ -195,10 +194,7 @@ def test_a_controller_pickled_before_the_compiled_draws_steps_on_alike():
     """A controller pickled without a view of its stream's words (an earlier layout)
     loads and steps as the original does."""
     c = make_controller(30, 0.02, 0.5, seed=8)
-    state = c.__getstate__()
-    del state["_words"]
-    old = CapfController.__new__(CapfController)
-    old.__setstate__(copy.deepcopy(state))
+    old = loaded_without(c, "_words")
     observation = observe(start_state(), np.zeros(9))
     for _ in range(3):
         np.testing.assert_array_equal(old.step(observation)[0], c.step(observation)[0])

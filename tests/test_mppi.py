@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-import copy
 import math
 
 import numpy as np
@@ -31,6 +30,7 @@ from carrier_landing.control.mppi_kernel import importance_weights, weighted_upd
 from carrier_landing.control.problem import stage_cost_and_margins
 from carrier_landing.errors import ConfigError
 from carrier_landing.simulation.setup import build_run
+from layouts import loaded_without
 
 AIRCRAFT = PRESET.params
 WIND = (-11.0, 0.3)
@@ -391,10 +391,7 @@ def test_a_controller_pickled_before_the_compiled_draws_steps_on_alike():
     layout) loads and steps as the original does."""
     c = _controller(MppiConfig(num_samples=32, horizon=8))
     c.reset(TRIM.control())
-    state = c.__getstate__()
-    del state["_words"]
-    old = MppiController.__new__(MppiController)
-    old.__setstate__(copy.deepcopy(state))
+    old = loaded_without(c, "_words")
     observation = observe(start_state(), np.zeros(9))
     for _ in range(3):
         np.testing.assert_array_equal(old.step(observation)[0], c.step(observation)[0])

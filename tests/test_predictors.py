@@ -18,6 +18,7 @@ from carrier_landing.guidance.predictors import (
     ParticleDeckPredictor,
     build_predictor,
 )
+from layouts import loaded_without
 
 DT = 0.02
 
@@ -482,10 +483,7 @@ def test_a_filter_pickled_before_the_compiled_draws_steps_on_alike():
     view, and steps as the original does."""
     pf = _pf()
     pf.update(0.2)
-    state = pf.__getstate__()
-    del state["_words"]
-    old = ParticleDeckPredictor.__new__(ParticleDeckPredictor)
-    old.__setstate__(copy.deepcopy(state))
+    old = loaded_without(pf, "_words")
     for z in (0.1, -0.3, 0.25):
         pf.update(z)
         old.update(z)

@@ -166,6 +166,13 @@ def _step(typingctx, words):
 
 
 @njit(cache=True, inline="always")
+def _check_words(words):
+    """Refuse words of another size than four (the intrinsic reads and writes four)."""
+    if words.size != _WORDS:
+        raise ValueError("words must be the 4 state words of pcg64.state_words")
+
+
+@njit(cache=True, inline="always")
 def _uniform(words):
     return np.float64(_step(words) >> uint64(11)) * _TO_DOUBLE
 
@@ -173,16 +180,14 @@ def _uniform(words):
 @njit(cache=True)
 def next_uint64(words):
     """The generator's next 64-bit output (``bit_generator.random_raw()``)."""
-    if words.size != _WORDS:
-        raise ValueError("words must be the 4 state words of pcg64.state_words")
+    _check_words(words)
     return _step(words)
 
 
 @njit(cache=True)
 def next_double(words):
     """The next uniform on ``[0, 1)`` (``Generator.random()``)."""
-    if words.size != _WORDS:
-        raise ValueError("words must be the 4 state words of pcg64.state_words")
+    _check_words(words)
     return _uniform(words)
 
 
@@ -224,8 +229,8 @@ def _rejected(words, layer, magnitude, x):
 
 def _check(words, out):
     """Refuse what the fills would get wrong: ``out`` other than a writeable C-ordered
-    float64 array (NumPy raises for other dtypes; a compiled fill would convert), or
-    ``words`` of another size than four."""
+    float64 array (NumPy raises for other dtypes; a compiled fill would convert), and
+    words that :func:`_check_words` refuses."""
 
 
 @overload(_check)
@@ -239,8 +244,7 @@ def _check_types(words, out):
         return None  # a typing error naming _check and the argument types
 
     def impl(words, out):
-        if words.size != _WORDS:
-            raise ValueError("words must be the 4 state words of pcg64.state_words")
+        _check_words(words)
 
     return impl
 
