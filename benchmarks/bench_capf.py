@@ -21,7 +21,7 @@ import numpy as np
 from carrier_landing.aircraft.parameters import get_preset
 from carrier_landing.aircraft.trim import trim
 from carrier_landing.config import ScenarioConfig, with_overrides
-from carrier_landing.control.capf import CapfController, build_capf_settings
+from carrier_landing.control.capf.controller import CapfController, build_capf_settings
 from carrier_landing.control.interface import Observation, frozen
 from carrier_landing.control.problem import build_problem
 

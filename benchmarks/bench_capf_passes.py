@@ -25,8 +25,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 import bench_capf  # noqa: E402
 from carrier_landing import vecmath as vm  # noqa: E402
 from carrier_landing.control import capf_stage as cs  # noqa: E402
-from carrier_landing.control.capf import CapfController  # noqa: E402
-from carrier_landing.control.capf_types import whole_lane_blocks  # noqa: E402
+from carrier_landing.control.capf.controller import CapfController  # noqa: E402
+from carrier_landing.control.capf.types import whole_lane_blocks  # noqa: E402
 
 
 def captured_arguments():

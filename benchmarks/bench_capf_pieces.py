@@ -25,7 +25,7 @@ from bench_capf_passes import _best_us, captured_arguments  # noqa: E402
 from carrier_landing import smc  # noqa: E402
 from carrier_landing.control import capf_kernel as ck  # noqa: E402
 from carrier_landing.control import capf_stage as cs  # noqa: E402
-from carrier_landing.control.capf_types import whole_lane_blocks  # noqa: E402
+from carrier_landing.control.capf.types import whole_lane_blocks  # noqa: E402
 
 PIECES = (
     "moves drawn",

@@ -19,7 +19,7 @@ from carrier_landing.aircraft.integrate import rk4_tuple
 from carrier_landing.aircraft.parameters import get_preset
 from carrier_landing.aircraft.trim import trim
 from carrier_landing.config import CapfConfig, ScenarioConfig
-from carrier_landing.control.capf import CapfController, build_capf_settings
+from carrier_landing.control.capf.controller import CapfController, build_capf_settings
 from carrier_landing.control.interface import Observation, frozen
 from carrier_landing.control.problem import build_problem, stage_cost_and_margins
 

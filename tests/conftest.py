@@ -1,13 +1,8 @@
-"""Shared fixtures; and the one Numba cache of the pytest-xdist workers.
+"""Shared fixtures; and a Numba cache of its own for each pytest-xdist worker.
 
-Both workers, and every subprocess they start, compile into one cache under
-``.pytest_cache`` (set before Numba is imported), so a kernel one worker has compiled the
-other loads. That is safe only because :mod:`carrier_landing.kernel_cache` locks Numba's
-index files: without the lock, two workers compiling different signatures of one kernel
-at once left an index naming the other signature's code, and the next loader crashed
-(segmentation faults in the CLI and Dask subprocesses of the campaign tests, at the first
-call of the cached CAPF kernel), which is why each worker once had a cache of its own.
-The import below installs the lock for the tests' own cached functions too.
+Each worker, and every subprocess it starts, compiles into its own cache under
+``.pytest_cache`` (set before Numba is imported): processes that fill one cache at once can
+corrupt its index (numba/numba#4807, :mod:`carrier_landing.kernel_cache`).
 """
 
 from __future__ import annotations
@@ -15,14 +10,16 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-if os.environ.get("PYTEST_XDIST_WORKER") and "NUMBA_CACHE_DIR" not in os.environ:
+if "NUMBA_CACHE_DIR" not in os.environ:
     os.environ["NUMBA_CACHE_DIR"] = str(
-        Path(__file__).resolve().parents[1] / ".pytest_cache" / "numba"
+        Path(__file__).resolve().parents[1]
+        / ".pytest_cache"
+        / "numba"
+        / os.environ.get("PYTEST_XDIST_WORKER", "main")
     )
 
 import pytest  # noqa: E402
 
-import carrier_landing.kernel_cache  # noqa: E402, F401
 from carrier_landing.config import ScenarioConfig, with_overrides  # noqa: E402
 
 

@@ -16,8 +16,9 @@ from carrier_landing.aircraft.parameters import ActuatorLimits, get_preset
 from carrier_landing.aircraft.state import THETA, H, Q, U, W, X
 from carrier_landing.aircraft.trim import trim
 from carrier_landing.config import AclsConfig, ControllerConfig
-from carrier_landing.control.acls import AclsPid
-from carrier_landing.control.acls_design import (
+from carrier_landing.control.interface import ControllerSetup, Observation, frozen
+from carrier_landing.control.linear.acls import AclsPid
+from carrier_landing.control.linear.acls_design import (
     AclsSpec,
     check_design,
     closed_loop,
@@ -25,8 +26,7 @@ from carrier_landing.control.acls_design import (
     lead_response,
     with_lead,
 )
-from carrier_landing.control.interface import ControllerSetup, Observation, frozen
-from carrier_landing.control.linearize import E_H, Q_DEV, LoopMargins
+from carrier_landing.control.linear.linearize import E_H, Q_DEV, LoopMargins
 from carrier_landing.control.problem import build_problem, input_violation
 from carrier_landing.guidance.glide_slope import glide_slope_height
 from linear_baselines import assert_config_is_the_spec, short_approach_summary

@@ -426,7 +426,7 @@ def test_state_jitter_is_the_virtual_process_noise_at_every_step():
 def test_no_state_jitter_unless_asked_for():
     """A CapfController built without ``state_jitter`` adds no virtual process noise: every
     particle's propagated-from state is exactly its parent's."""
-    from carrier_landing.control.capf import CapfController
+    from carrier_landing.control.capf.controller import CapfController
 
     settings_ = make_controller(50, 0.01, 1.0, threshold=0.5, horizon=4).settings
     c = CapfController(settings_, PROBLEM, PRESET.params, np.random.default_rng(0))

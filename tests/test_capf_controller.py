@@ -13,9 +13,8 @@ import numpy as np
 import pytest
 
 from capf_oracles import PRESET, PROBLEM, make_controller, observe, start_state
-from carrier_landing.control.capf import INFO_NAMES, CapfController
+from carrier_landing.control.capf.controller import INFO_NAMES, CapfController
 from carrier_landing.control.interface import Controller, check_controller
-from layouts import loaded_without
 
 
 @pytest.mark.parametrize("vectorised", [False, True])
@@ -137,65 +136,3 @@ def test_the_hard_violation_is_the_increment_excess_where_that_is_the_largest():
     increment = max(abs(ue - last[0]) - p.delta_e_step_max, abs(ut - last[1]) - p.delta_t_step_max)
     assert increment > max(box, 0.0) + 1e-6
     assert info["hard_violation"] == pytest.approx(increment, rel=1e-12)
-
-
-def test_a_controller_pickled_with_fewer_diagnostics_loads_with_room_for_all():
-    """A controller pickled when the kernel wrote fewer diagnostics (no ``hard_violation``)
-    loads with an info array of every one (the kernel does not check its bounds), and
-    steps as a new controller does."""
-    c = make_controller(16, 0.02, 1.0, seed=3)
-    state = c.__getstate__()
-    state["workspace"] = state["workspace"]._replace(info=np.zeros(len(INFO_NAMES) - 1))
-    old = CapfController.__new__(CapfController)
-    old.__setstate__(state)
-    assert old.workspace.info.shape == (len(INFO_NAMES),)
-    fresh = make_controller(16, 0.02, 1.0, seed=3)
-    obs = observe(start_state(), np.zeros(9))
-    u_old, info_old = old.step(obs)
-    u_new, info_new = fresh.step(obs)
-    np.testing.assert_array_equal(u_old, u_new)
-    assert {k: v for k, v in info_old.items() if k != "solve_time_s"} == {
-        k: v for k, v in info_new.items() if k != "solve_time_s"
-    }
-
-
-@pytest.mark.parametrize(
-    "options",
-    [
-        {},
-        {"jitter": (0.5, 0.2, 0.05, 1e-3, 1e-3, 1e-3), "smoother": "ffbsm"},
-        {"threshold": 1.0, "control_horizon": 3, "resampling": "multinomial",
-         "held_importance_sampling": False},
-        {"improved": False, "threshold": 1.0, "held_importance_sampling": False},
-    ],
-)  # fmt: skip
-def test_the_compiled_draws_are_numpys(options):
-    """With a PCG64 stream the controller draws its moves, its jitter and its resampling
-    uniforms in compiled code (carrier_landing.pcg64); the same controller made to draw
-    through NumPy's Generator gives the same controls and diagnostics, to the bit, over
-    ten steps, and leaves the stream at the same draw."""
-    fast, numpy_drawn = (make_controller(40, 0.02, 0.5, seed=3, **options) for _ in range(2))
-    numpy_drawn._words = lambda rng: None  # as for a generator without state words
-    assert fast._words(fast.rng) is not None
-    observation = observe(start_state(), np.zeros(9))
-    for _ in range(10):
-        u, info = fast.step(observation)
-        u_ref, info_ref = numpy_drawn.step(observation)
-        np.testing.assert_array_equal(u, u_ref)
-        info.pop("solve_time_s"), info_ref.pop("solve_time_s")
-        assert info == info_ref
-    assert fast.rng.bit_generator.state == numpy_drawn.rng.bit_generator.state
-    # Each kind of draw was made: the jitter's normals and the resampling uniforms.
-    assert (fast._noise_x.size > 0) == ("jitter" in options)
-    assert (fast._uniforms.size > 0) == bool(options)  # the defaults never resample
-
-
-def test_a_controller_pickled_before_the_compiled_draws_steps_on_alike():
-    """A controller pickled without a view of its stream's words (an earlier layout)
-    loads and steps as the original does."""
-    c = make_controller(30, 0.02, 0.5, seed=8)
-    old = loaded_without(c, "_words")
-    observation = observe(start_state(), np.zeros(9))
-    for _ in range(3):
-        np.testing.assert_array_equal(old.step(observation)[0], c.step(observation)[0])
-    assert old._words(old.rng) is not None

@@ -15,8 +15,8 @@ import pytest
 from numba import njit
 
 from capf_oracles import PRESET, PROBLEM, WIND, barrier_square, make_controller, start_state
-from carrier_landing.control.capf_stage import FASTMATH, _cost_lanes
-from carrier_landing.control.capf_types import LANE_ROWS
+from carrier_landing.control.capf.stage import FASTMATH, _cost_lanes
+from carrier_landing.control.capf.types import LANE_ROWS
 from carrier_landing.control.problem import input_margins, state_margins
 from carrier_landing.control.rollout import stage_cost_penalty
 

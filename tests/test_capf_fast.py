@@ -20,8 +20,8 @@ from capf_oracles import (
     observe,
     start_state,
 )
-from carrier_landing.control.capf import CapfController
-from carrier_landing.control.capf_kernel import resampling_stages
+from carrier_landing.control.capf.controller import CapfController
+from carrier_landing.control.capf.kernel import resampling_stages
 
 N, TEMPERATURE, HORIZON = 300, 2.0, 8
 

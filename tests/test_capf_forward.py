@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 from capf_oracles import PROBLEM, make_controller, observe, start_state
-from carrier_landing.control.capf_kernel import capf_kernel
-from carrier_landing.control.capf_types import (
+from carrier_landing.control.capf.kernel import capf_kernel
+from carrier_landing.control.capf.types import (
     OUTPUT_BEST,
     STAGE_VARIANT_OF,
     CapfSettings,
@@ -108,10 +108,10 @@ def test_the_kernel_s_helpers_are_compiled_for_plain_settings():
     types = _first_argument_types(_cached_kernel_code(CapfSettingsSerialVector))
     own_class = {name for name, t in types.items() if t == "CapfSettingsSerialVector"}
     assert own_class == {
-        "carrier_landing.control.capf_kernel.capf_kernel",
-        "carrier_landing.control.capf_types.plain_settings",
-        "carrier_landing.control.capf_forward._check_variant",
-        "carrier_landing.control.capf_forward._one_variant._3clocals_3e.stage",
+        "carrier_landing.control.capf.kernel.capf_kernel",
+        "carrier_landing.control.capf.types.plain_settings",
+        "carrier_landing.control.capf.forward._check_variant",
+        "carrier_landing.control.capf.forward._one_variant._3clocals_3e.stage",
     }
     for helper in ("capf_kernel._resample_stage", "capf_kernel._write_diagnostics",
                    "capf_stage.vector_stage", "capf_stage._cost_lanes"):  # fmt: skip

@@ -29,8 +29,8 @@ from capf_oracles import (
     observe,
     start_state,
 )
-from carrier_landing.control.capf_forward import _CHUNK
-from carrier_landing.control.capf_stage import (
+from carrier_landing.control.capf.forward import _CHUNK
+from carrier_landing.control.capf.stage import (
     FASTMATH,
     StageScales,
     _cost_lanes,
@@ -38,7 +38,7 @@ from carrier_landing.control.capf_stage import (
     _record_steps,
     _rk4_lanes,
 )
-from carrier_landing.control.capf_types import LANE_BLOCK, CapfInputs, simd_doubles
+from carrier_landing.control.capf.types import LANE_BLOCK, CapfInputs, simd_doubles
 from carrier_landing.control.rollout import barrier_sum
 
 CASES = {
@@ -133,7 +133,7 @@ def test_lane_block_is_the_simd_width_numba_compiles_for():
     """In a fresh interpreter each: the host's features by default (the sign of avx512f as
     LLVM reports it), ``NUMBA_CPU_FEATURES`` when set, and 4 under ``NUMBA_ENABLE_AVX=0``."""
     script = (
-        "from carrier_landing.control.capf_types import LANE_BLOCK, target_features; "
+        "from carrier_landing.control.capf.types import LANE_BLOCK, target_features; "
         "print(LANE_BLOCK, target_features())"
     )
     host = ll.get_host_cpu_features().get("avx512f", False)

@@ -24,14 +24,14 @@ import pytest
 from numba import njit
 
 from capf_oracles import PROBLEM, TRIM, make_controller, observe, start_state
-from carrier_landing.control.capf_ffbsm import (
+from carrier_landing.control.capf.ffbsm import (
     _ffbsm_step,
     _ffbsm_step_unjittered,
     _state_classes,
     ffbsm_backward_step,
 )
-from carrier_landing.control.capf_stage import FASTMATH
-from carrier_landing.control.capf_types import allocate_workspace
+from carrier_landing.control.capf.stage import FASTMATH
+from carrier_landing.control.capf.types import allocate_workspace
 
 
 @njit(fastmath=FASTMATH, error_model="numpy")

@@ -15,7 +15,7 @@ from carrier_landing.aircraft.parameters import get_preset
 from carrier_landing.aircraft.trim import trim
 from carrier_landing.cli import app
 from carrier_landing.config import GradientNmpcConfig, ScenarioConfig, with_overrides
-from carrier_landing.control.gradient import GradientNMPC
+from carrier_landing.control.gradient.nmpc import GradientNMPC
 from carrier_landing.control.interface import Observation, frozen
 from carrier_landing.control.problem import build_problem, load_penalty, stage_cost_and_margins
 from carrier_landing.simulation.loop import simulate

@@ -1,4 +1,4 @@
-"""The linearisation at trim (control/linearize.py) against answers found another way:
+"""The linearisation at trim (control/linear/linearize.py) against answers found another way:
 CasADi's exact derivatives of the same model function, the closed-form derivatives of the
 pitching moment, a nonlinear step of a small perturbation (second-order agreement), the
 known zero-order holds of a first-order lag and a double integrator, and the exactness of
@@ -17,7 +17,7 @@ from carrier_landing.aircraft.model import air_data, longitudinal_derivatives
 from carrier_landing.aircraft.parameters import PRESETS
 from carrier_landing.aircraft.state import DELTA_E, THETA, H, Q, U, W, X
 from carrier_landing.aircraft.trim import trim
-from carrier_landing.control.linearize import (
+from carrier_landing.control.linear.linearize import (
     AIR_RELATIVE_WIND_INPUT,
     E_H,
     THETA_DEV,

@@ -16,8 +16,8 @@ from carrier_landing.aircraft.state import THETA, H, U, W, X
 from carrier_landing.aircraft.trim import trim
 from carrier_landing.config import ControllerConfig, LqrConfig
 from carrier_landing.control.interface import ControllerSetup, Observation, frozen
-from carrier_landing.control.linearize import E_H
-from carrier_landing.control.lqr import Lqr, LqrSpec, design_lqr
+from carrier_landing.control.linear.linearize import E_H
+from carrier_landing.control.linear.lqr import Lqr, LqrSpec, design_lqr
 from carrier_landing.control.problem import build_problem, input_violation
 from carrier_landing.guidance.glide_slope import glide_slope_height
 from linear_baselines import assert_config_is_the_spec, short_approach_summary

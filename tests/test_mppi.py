@@ -1,4 +1,4 @@
-"""MPPI (``control/mppi.py``, ``control/mppi_kernel.py``) against answers found without it.
+"""MPPI (``control/mppi/``) against answers found without it.
 
 * the weighting and update on a scalar problem whose answer is an integral (scipy
   quadrature), within a tolerance from independent Monte Carlo repetitions;
@@ -25,12 +25,11 @@ from carrier_landing.aircraft.model import load_factor, longitudinal_derivatives
 from carrier_landing.config import ScenarioConfig, with_overrides
 from carrier_landing.config.models import MppiConfig
 from carrier_landing.control.interface import check_controller
-from carrier_landing.control.mppi import MppiController, build_mppi_settings
-from carrier_landing.control.mppi_kernel import importance_weights, weighted_update
+from carrier_landing.control.mppi.controller import MppiController, build_mppi_settings
+from carrier_landing.control.mppi.kernel import importance_weights, weighted_update
 from carrier_landing.control.problem import stage_cost_and_margins
 from carrier_landing.errors import ConfigError
 from carrier_landing.simulation.setup import build_run
-from layouts import loaded_without
 
 AIRCRAFT = PRESET.params
 WIND = (-11.0, 0.3)
@@ -368,31 +367,3 @@ def test_the_control_cost_term_moves_the_weights_of_an_offset_nominal(gamma):
     # far more than the tolerance above (a sign error cannot pass).
     assert 1.5 < ess < 11.0 and 1.5 < ess_flipped < 11.0
     assert np.max(np.abs(flipped[0] - updated[0])) > 0.1 * std
-
-
-def test_the_compiled_draws_are_numpys():
-    """With a PCG64 stream the samples' normals are drawn in compiled code
-    (carrier_landing.pcg64); the controller made to draw through NumPy gives the same
-    controls, to the bit, over eight steps, and leaves the stream at the same draw."""
-    cfg = MppiConfig(num_samples=64, horizon=8)
-    fast, numpy_drawn = _controller(cfg), _controller(cfg)
-    numpy_drawn._words = lambda rng: None  # as for a generator without state words
-    assert fast._words(fast.rng) is not None
-    for controller in (fast, numpy_drawn):
-        controller.reset(TRIM.control())
-    observation = observe(start_state(), np.zeros(9))
-    for _ in range(8):
-        np.testing.assert_array_equal(fast.step(observation)[0], numpy_drawn.step(observation)[0])
-    assert fast.rng.bit_generator.state == numpy_drawn.rng.bit_generator.state
-
-
-def test_a_controller_pickled_before_the_compiled_draws_steps_on_alike():
-    """An MPPI controller pickled without a view of its stream's words (an earlier
-    layout) loads and steps as the original does."""
-    c = _controller(MppiConfig(num_samples=32, horizon=8))
-    c.reset(TRIM.control())
-    old = loaded_without(c, "_words")
-    observation = observe(start_state(), np.zeros(9))
-    for _ in range(3):
-        np.testing.assert_array_equal(old.step(observation)[0], c.step(observation)[0])
-    assert old._words(old.rng) is not None

@@ -21,9 +21,9 @@ from carrier_landing.aircraft.integrate import rk4_tuple
 from carrier_landing.aircraft.state import STATE_NAMES
 from carrier_landing.config import named_scenario, with_overrides
 from carrier_landing.config.models import OracleConfig
-from carrier_landing.control.gradient import GradientNMPC
+from carrier_landing.control.gradient.nmpc import GradientNMPC
+from carrier_landing.control.gradient.oracle import OracleNMPC
 from carrier_landing.control.interface import ControllerSetup
-from carrier_landing.control.oracle import OracleNMPC
 from carrier_landing.control.problem import stage_cost_and_margins
 from carrier_landing.control.registry import is_non_causal
 from carrier_landing.errors import ConfigError, ControllerError

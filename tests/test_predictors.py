@@ -18,7 +18,6 @@ from carrier_landing.guidance.predictors import (
     ParticleDeckPredictor,
     build_predictor,
 )
-from layouts import loaded_without
 
 DT = 0.02
 
@@ -324,7 +323,6 @@ def test_a_copied_or_unpickled_filter_draws_from_its_own_generator():
         np.testing.assert_array_equal(other.particles, pf.particles)
         np.testing.assert_array_equal(other.log_weights, pf.log_weights)
         assert other.rng.bit_generator.state == pf.rng.bit_generator.state
-        assert other._words._rng is other.rng  # its own generator's view
 
 
 def test_a_filter_given_another_generator_draws_from_it():
@@ -342,7 +340,6 @@ def test_a_filter_given_another_generator_draws_from_it():
     twin._update(twin.particles, twin.log_weights, twin.weights, twin.a_d, twin.l_d,
                  twin._noise, 0.4, twin.obs_var, twin.rng.random(), twin._idx,
                  twin._tmp)  # fmt: skip
-    assert pf._words._rng is pf.rng
     np.testing.assert_array_equal(pf.particles, twin.particles)
     assert pf.rng.bit_generator.state == twin.rng.bit_generator.state
     assert old_rng.bit_generator.state == old  # the old generator was not drawn from
@@ -402,8 +399,7 @@ def test_particle_filter_update_is_the_bootstrap_step_written_in_numpy(order, bi
     draws (a copy of the stream drawn by NumPy's Generator): particles, weights and
     log-weights to round-off, through steps that resample and steps that do not, with
     observations near and far and lost ones (``None``: the likelihood is flat, the weights
-    only carried). A PCG64 stream is drawn inside the kernel (carrier_landing.pcg64), any
-    other by NumPy."""
+    only carried), from two kinds of bit generator."""
     model = DeckHeaveModel(wave_height_m=3.0) if order == 2 else _oscillators(order)
     rng = np.random.Generator(bit_generator(order))
     pf = ParticleDeckPredictor(model, DT, 0.05, 300, rng)
@@ -425,7 +421,6 @@ def test_particle_filter_update_is_the_bootstrap_step_written_in_numpy(order, bi
         np.testing.assert_allclose(np.exp(pf.log_weights), pf.weights, rtol=1e-13, atol=0)
         resampled.append(expected[2])
     assert any(resampled) and not all(resampled)
-    assert (pf._words(pf.rng) is not None) == (bit_generator is np.random.PCG64)
 
 
 def test_particle_filter_weight_floor_lets_a_far_particle_come_back():
@@ -463,29 +458,19 @@ def test_particle_filter_without_a_finite_likelihood_weights_the_particles_equal
     assert np.all(np.isfinite(pf.particles))
 
 
-def test_a_series_from_another_bit_generator_is_the_updates_one_by_one():
-    """With a generator that has no state words (SFC64) the pre-roll goes through NumPy's
-    draws one update at a time: where the updates one by one leave the filter."""
-    one, series = (ParticleDeckPredictor(DeckHeaveModel(wave_height_m=3.0), DT, 0.05, 100,
-                                         np.random.Generator(np.random.SFC64(4)))
-                   for _ in range(2))  # fmt: skip
+def test_a_series_is_the_updates_one_by_one_on_its_block_of_draws():
+    """The pre-roll (``update_series``) draws the series' propagation noise in one block,
+    then its resampling uniforms, and applies the bootstrap update to each observation in
+    turn: where single updates given those numbers leave the filter."""
+    series, one = _pf(n=100), _pf(n=100)
     observations = 0.5 * np.sin(0.1 * np.arange(60))
-    for z in observations:
-        one.update(z)
+    twin = copy.deepcopy(series.rng)
+    noise = twin.standard_normal((60, *one.particles.shape))
+    uniforms = twin.random(60)
     series.update_series(observations)
-    assert series._words(series.rng) is None
+    for k, z in enumerate(observations):
+        one._update(one.particles, one.log_weights, one.weights, one.a_d, one.l_d,
+                    noise[k], z, one.obs_var, uniforms[k], one._idx, one._tmp)  # fmt: skip
     np.testing.assert_array_equal(series.particles, one.particles)
-    assert series.rng.random() == one.rng.random()  # the streams stand at the same draw
-
-
-def test_a_filter_pickled_before_the_compiled_draws_steps_on_alike():
-    """A filter pickled without a view of its words (an earlier layout) loads, takes its
-    view, and steps as the original does."""
-    pf = _pf()
-    pf.update(0.2)
-    old = loaded_without(pf, "_words")
-    for z in (0.1, -0.3, 0.25):
-        pf.update(z)
-        old.update(z)
-    np.testing.assert_array_equal(old.particles, pf.particles)
-    assert old._words(old.rng) is not None
+    np.testing.assert_array_equal(series.log_weights, one.log_weights)
+    assert series.rng.random() == twin.random()  # the stream stands after the block

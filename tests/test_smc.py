@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
 
-from carrier_landing.control.capf_stage import FASTMATH
+from carrier_landing.control.capf.stage import FASTMATH
 from carrier_landing.smc import (
     effective_sample_size,
     multinomial_resample_array,

@@ -21,7 +21,7 @@ from numba import njit
 from numba.extending import register_jitable
 
 from carrier_landing import vecmath as vm
-from carrier_landing.control.capf_stage import FASTMATH
+from carrier_landing.control.capf.stage import FASTMATH
 
 N = 400_000
 

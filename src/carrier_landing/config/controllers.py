@@ -141,7 +141,7 @@ class OracleConfig(GradientNmpcConfig):
 
 class AclsConfig(_Strict):
     """The ``acls-pid`` baseline: what its loop-shaping design is asked for
-    (``carrier_landing.control.acls_design``; ``docs/baselines.md``)."""
+    (``carrier_landing.control.linear.acls_design``; ``docs/baselines.md``)."""
 
     flight_path_crossover_radps: float = Field(
         3.0,
@@ -211,7 +211,7 @@ class MppiConfig(_Strict):
 
 
 class LqrConfig(_Strict):
-    """The ``lqr`` baseline (``carrier_landing.control.lqr``; ``docs/baselines.md``): an LQI
+    """The ``lqr`` baseline (``carrier_landing.control.linear.lqr``; ``docs/baselines.md``): an LQI
     on the NMPC's weights (``[controller.weights]``) with deck preview."""
 
     integral_frequency_radps: float = Field(

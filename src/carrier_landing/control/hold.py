@@ -22,3 +22,8 @@ class HoldTrim:
     def step(self, observation: Observation) -> tuple[np.ndarray, dict[str, float]]:
         del observation
         return self._control.copy(), {}
+
+
+def build_hold_trim(setup: ControllerSetup) -> HoldTrim:
+    """``hold-trim``: the trim held (the open-loop glide)."""
+    return HoldTrim(setup)

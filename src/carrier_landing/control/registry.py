@@ -11,8 +11,10 @@ A controller is named in three ways, resolved in this order:
 A factory is any callable taking a
 :class:`~carrier_landing.control.interface.ControllerSetup` and returning an object with
 the :class:`~carrier_landing.control.interface.Controller` interface (a class whose
-``__init__`` takes the setup qualifies). Built-in factories are named by import path too,
-so they are found exactly as a user's are, and importing this module imports no solver.
+``__init__`` takes the setup qualifies). Every built-in controller has one such factory, a
+function ``build_*(setup)`` in its family's package (``capf``, ``mppi``, ``gradient``,
+``linear``; ``hold`` in the framework), named by import path too, so built-ins are found
+exactly as a user's are, and importing this module imports no solver.
 """
 
 from __future__ import annotations
@@ -27,15 +29,15 @@ ENTRY_POINT_GROUP = "carrier_landing.controllers"
 
 # name -> (factory import path, the section of the scenario's [controller] table it reads)
 BUILTIN_CONTROLLERS: dict[str, tuple[str, str]] = {
-    "capf-improved": ("carrier_landing.control.factories:improved_capf", "capf_improved"),
-    "capf": ("carrier_landing.control.factories:traditional_capf", "capf"),
-    "nmpc-ipopt": ("carrier_landing.control.factories:ipopt_nmpc", "nmpc"),
-    "nmpc-rti": ("carrier_landing.control.factories:rti_nmpc", "nmpc"),
-    "hold-trim": ("carrier_landing.control.hold:HoldTrim", "options"),
+    "capf-improved": ("carrier_landing.control.capf:build_improved_capf", "capf_improved"),
+    "capf": ("carrier_landing.control.capf:build_traditional_capf", "capf"),
+    "nmpc-ipopt": ("carrier_landing.control.gradient:build_ipopt_nmpc", "nmpc"),
+    "nmpc-rti": ("carrier_landing.control.gradient:build_rti_nmpc", "nmpc"),
+    "hold-trim": ("carrier_landing.control.hold:build_hold_trim", "options"),
     "mppi": ("carrier_landing.control.mppi:build_mppi", "mppi"),
-    "acls-pid": ("carrier_landing.control.acls:AclsPid", "acls"),
-    "lqr": ("carrier_landing.control.lqr:Lqr", "lqr"),
-    "oracle": ("carrier_landing.control.oracle:OracleNMPC", "oracle"),
+    "acls-pid": ("carrier_landing.control.linear:build_acls", "acls"),
+    "lqr": ("carrier_landing.control.linear:build_lqr", "lqr"),
+    "oracle": ("carrier_landing.control.gradient:build_oracle", "oracle"),
 }
 CONTROLLER_KINDS = tuple(BUILTIN_CONTROLLERS)
 # Non-causal controllers: given the true future (ControllerSetup.truth), they bound what

@@ -14,7 +14,7 @@ resampled, so a particle's path is only known stage by stage.
 The ``settings`` argument is any NamedTuple with the fields ``substeps``,
 ``barrier_alpha``, ``barrier_beta``, ``paired_state_barrier``
 (:func:`paired_state_barrier_exact`) and ``input_constraints`` (``INPUTS_SOFT`` or
-``INPUTS_HARD`` of :mod:`carrier_landing.control.capf_types`): the CAPF's and MPPI's
+``INPUTS_HARD`` of :mod:`carrier_landing.control.capf.types`): the CAPF's and MPPI's
 settings both have them, and Numba compiles one specialisation for each.
 """
 
@@ -28,13 +28,13 @@ from numba.extending import overload, register_jitable
 
 from carrier_landing import vecmath as vm
 from carrier_landing.aircraft.integrate import rk4_tuple
-from carrier_landing.control.capf_types import INPUTS_SOFT
 from carrier_landing.control.problem import (
     input_margins,
     load_penalty,
     stage_cost_and_margins,
     state_margins,
 )
+from carrier_landing.control.sampling import INPUTS_SOFT
 from carrier_landing.smc import softplus_barrier
 from carrier_landing.vecmath import INLINE_OPTIONS
 

@@ -1,5 +1,5 @@
 """The deck particle filter's compiled kernels (paper Section 3.1): one bootstrap update
-(propagate, weight, resample), the same with its draws made inside and a series of them, the
+(propagate, weight, resample) and a series of them, the
 weighted mean and its propagation by ``A_d``. The predictors that call them are in
 :mod:`carrier_landing.guidance.predictors`."""
 
@@ -10,7 +10,6 @@ import math
 import numpy as np
 
 from carrier_landing.kernel_cache import njit
-from carrier_landing.pcg64 import fill_standard_normal, next_double
 from carrier_landing.smc import effective_sample_size, normalize_log_weights, systematic_resample
 from carrier_landing.vecmath import FASTMATH
 
@@ -114,25 +113,13 @@ def _equal_weights(log_weights, weights):
 
 
 @njit(cache=True, error_model="numpy")
-def pf_step(particles, log_weights, weights, a_d, l_d, noise, observation, obs_var, words,
-            idx, tmp):  # fmt: skip
-    """:func:`pf_update` with its draws made inside from a PCG64 generator's state
-    (:func:`carrier_landing.pcg64.state_words`) in the order of
-    :meth:`~carrier_landing.guidance.predictors.ParticleDeckPredictor.update`'s NumPy
-    draws: the propagation noise in C order (``rng.standard_normal(out=noise)``), then the
-    resampling uniform (``rng.random()``); the same numbers."""
-    fill_standard_normal(words, noise)
-    pf_update(particles, log_weights, weights, a_d, l_d, noise, observation, obs_var,
-              next_double(words), idx, tmp)  # fmt: skip
-
-
-@njit(cache=True, error_model="numpy")
-def pf_series(particles, log_weights, weights, a_d, l_d, noise, observations, obs_var, words,
-               idx, tmp):  # fmt: skip
-    """:func:`pf_step` with each of ``observations`` in turn (the pre-roll)."""
+def pf_series(particles, log_weights, weights, a_d, l_d, noise, observations, obs_var,
+              uniforms, idx, tmp):  # fmt: skip
+    """:func:`pf_update` with each of ``observations`` in turn (the pre-roll), update ``k``
+    with the propagation noise ``noise[k]`` and the resampling uniform ``uniforms[k]``."""
     for k in range(observations.shape[0]):
-        pf_step(particles, log_weights, weights, a_d, l_d, noise, observations[k], obs_var,
-                words, idx, tmp)  # fmt: skip
+        pf_update(particles, log_weights, weights, a_d, l_d, noise[k], observations[k],
+                  obs_var, uniforms[k], idx, tmp)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")

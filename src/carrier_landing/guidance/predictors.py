@@ -27,15 +27,12 @@ import numpy as np
 from carrier_landing.compiled import CompiledCalls, entry_point
 from carrier_landing.environment.deck import DeckHeaveModel, LinearDeckModel
 from carrier_landing.guidance.deck_filter import (
-    WEIGHT_FLOOR,
     pf_predict,
     pf_series,
-    pf_step,
     pf_update,
     propagate_mean,
     weighted_mean,
 )
-from carrier_landing.pcg64 import WordsView
 
 PredictorModel = DeckHeaveModel | LinearDeckModel
 
@@ -96,7 +93,7 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
     """
 
     name = "pf"
-    _compiled_calls = ("_update", "_step", "_predict")
+    _compiled_calls = ("_update", "_predict")
 
     def __init__(
         self,
@@ -117,7 +114,6 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
         self._noise = np.empty((num_particles, n))
         self._idx = np.empty(num_particles, dtype=np.int64)
         self._tmp = np.empty((num_particles, n))
-        self._words = WordsView()
         self._resolve_calls()
 
     def _resolve_calls(self) -> None:
@@ -126,52 +122,36 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
             pf_update, self.particles, self.log_weights, self.weights, self.a_d, self.l_d,
             self._noise, 0.0, 1.0, 0.5, self._idx, self._tmp,
         )  # fmt: skip
-        self._step = entry_point(
-            pf_step, self.particles, self.log_weights, self.weights, self.a_d, self.l_d,
-            self._noise, 0.0, 1.0, np.zeros(4, dtype=np.uint64), self._idx, self._tmp,
-        )  # fmt: skip
         self._predict = entry_point(
             pf_predict, self.weights, self.particles, self.a_d, 1, np.empty(2)
         )
-
-    def _loaded(self, state: dict) -> dict:
-        if "log_weights" not in state:  # pickled before the filter carried its log-weights
-            state = {**state, "log_weights": np.log(np.maximum(state["weights"], WEIGHT_FLOOR))}
-        if "_words" not in state:  # pickled before the kernels drew the numbers themselves
-            state = {**state, "_words": WordsView()}
-        return state
 
     def update(self, observation: float | None) -> None:
         """Propagate and weight (``None``: no observation, propagate only)."""
         z = 0.0 if observation is None else float(observation)
         variance = np.inf if observation is None else self.obs_var
-        words = self._words(self.rng)  # None: NumPy draws
-        if words is not None:
-            self._step(self.particles, self.log_weights, self.weights, self.a_d, self.l_d,
-                       self._noise, z, variance, words, self._idx, self._tmp)  # fmt: skip
-            return
         self.rng.standard_normal(out=self._noise)
         self._update(self.particles, self.log_weights, self.weights, self.a_d, self.l_d,
                      self._noise, z, variance, self.rng.random(), self._idx, self._tmp)  # fmt: skip
 
     def update_series(self, observations: np.ndarray) -> None:
-        """:meth:`update` with each of ``observations`` in turn, in one compiled loop
-        where ``rng`` is a PCG64 Generator (the same draws and the same state as the calls
-        one by one)."""
-        words = self._words(self.rng)
-        if words is None:
-            super().update_series(observations)
-            return
+        """:meth:`update` with each of ``observations`` in turn, in one compiled loop: the
+        series' propagation noise is drawn first, in one call, then its resampling
+        uniforms."""
+        observations = np.ascontiguousarray(observations, dtype=float)
+        k = observations.shape[0]
+        noise = self.rng.standard_normal((k, *self._noise.shape))
+        uniforms = self.rng.random(k)
         pf_series(
             self.particles,
             self.log_weights,
             self.weights,
             self.a_d,
             self.l_d,
-            self._noise,
-            np.ascontiguousarray(observations, dtype=float),
+            noise,
+            observations,
             self.obs_var,
-            words,
+            uniforms,
             self._idx,
             self._tmp,
         )

@@ -159,9 +159,8 @@ class AirDataWind:
 
 @njit(cache=True, error_model="numpy")
 def measured_state(state, bias, scale, std, noise):
-    """``state + bias + scale * std * noise`` in NumPy's order of operations and without
-    fused multiply-adds, so the same bits as that array expression (one compiled call in
-    place of its four array operations, ~1 us each here)."""
+    """``state + bias + scale * std * noise`` (one compiled call in place of four array
+    operations)."""
     out = np.empty(state.shape[0])
     for i in range(state.shape[0]):
         out[i] = state[i] + bias[i] + scale * std[i] * noise[i]
@@ -222,13 +221,12 @@ class Sensors(CompiledCalls):
         self._measure = entry_point(measured_state, np.zeros(6), fixed, 1.0, fixed, fixed)
 
     def _loaded(self, state: dict) -> dict:
-        state = dict(state)
-        for old, new in (("state_bias", "_bias"), ("state_noise_std", "_std")):
-            if old in state:  # pickled before the arrays were fixed when built
-                state[new] = state.pop(old)
-            # A pickle or a deep copy gives the arrays back writeable.
-            state[new] = _fixed_six(old, state[new])
-        return state
+        # A pickle or a deep copy gives the arrays back writeable.
+        return {
+            **state,
+            "_std": _fixed_six("state_noise_std", state["_std"]),
+            "_bias": _fixed_six("state_bias", state["_bias"]),
+        }
 
     @property
     def state_noise_std(self) -> np.ndarray:

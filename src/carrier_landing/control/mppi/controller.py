@@ -7,13 +7,13 @@ Model predictive path integral control (Williams, Drews, Goldfain, Rehg & Theodo
 driving", IEEE T-RO 34(6), 2018) keeps a nominal sequence of moves, one per horizon step,
 perturbs it ``K`` times with Gaussian noise, rolls every perturbed sequence out and moves the
 nominal by the exponentially weighted mean of the perturbations. One iteration per control
-step (:func:`~carrier_landing.control.mppi_kernel.mppi_kernel`); the first move is applied
+step (:func:`~carrier_landing.control.mppi.kernel.mppi_kernel`); the first move is applied
 and the sequence is shifted one step left, its last move repeated, to warm-start the next.
 
 What it shares with the CAPF: the problem (stage cost, margins, barrier, projection of
 :mod:`carrier_landing.control.problem`), the horizon step of a sampled control
 (:func:`~carrier_landing.control.rollout.stage_transition`) and the temperature rule
-(:func:`~carrier_landing.control.capf.adapt_temperature`). What differs: a move per step
+(:func:`~carrier_landing.control.capf.controller.adapt_temperature`). What differs: a move per step
 (the CAPF holds one), white perturbations around a nominal sequence carried from step to
 step (the CAPF's random walk starts from ``u_{k-1}`` each step), one weighting at the end of
 the horizon (the CAPF weights and resamples stage by stage and smooths the first moves).
@@ -26,9 +26,8 @@ import time
 import numpy as np
 
 from carrier_landing.compiled import CompiledCalls, entry_point
-from carrier_landing.control.capf import PARALLEL_MIN_PARTICLES, adapt_temperature
 from carrier_landing.control.interface import ControllerSetup, Observation, copy_observation
-from carrier_landing.control.mppi_kernel import (
+from carrier_landing.control.mppi.kernel import (
     MPPI_INFO_NAMES,
     SMOOTHINGS,
     MppiInputs,
@@ -38,7 +37,7 @@ from carrier_landing.control.mppi_kernel import (
 )
 from carrier_landing.control.problem import input_violation
 from carrier_landing.control.rollout import check_paired_state_barrier, paired_state_barrier_exact
-from carrier_landing.pcg64 import WordsView, fill_standard_normal
+from carrier_landing.control.sampling import PARALLEL_MIN_PARTICLES, adapt_temperature
 
 __all__ = [
     "MPPI_CONTROLLER_INFO_NAMES",
@@ -127,14 +126,8 @@ class MppiController(CompiledCalls):
         self._deck = np.zeros(h + 1)
         self._noise = np.zeros((k, h, 2))
         self.workspace = allocate_mppi_workspace(k, h)
-        self._words = WordsView()  # the samples' normals drawn compiled (pcg64)
         self.reset(np.array([problem.delta_e_trim, problem.delta_t_trim]))
         self._resolve_calls()
-
-    def _loaded(self, state: dict) -> dict:
-        if "_words" not in state:  # pickled before the draws were compiled
-            state = {**state, "_words": WordsView()}
-        return state
 
     def _resolve_calls(self) -> None:
         """Run the kernel once on a scratch two-sample, one-step iteration with the argument
@@ -156,7 +149,6 @@ class MppiController(CompiledCalls):
         mppi_kernel(scratch, p, self.aircraft, inputs, allocate_mppi_workspace(2, 1))
         # Called without the dispatcher's type resolution of the NamedTuples.
         self._kernel = entry_point(mppi_kernel, scratch, p, self.aircraft, inputs, self.workspace)
-        self._fill = entry_point(fill_standard_normal, np.zeros(4, dtype=np.uint64), self._noise)
 
     def reset(self, initial_control: np.ndarray) -> None:
         """Start a run: the nominal sequence holds ``initial_control`` at every step, so do
@@ -176,11 +168,7 @@ class MppiController(CompiledCalls):
         start = time.perf_counter()
         copy_observation(observation, self._state, self._last_control, self._deck, self.horizon)
         self._history[1] = self._last_control  # (u_{k-2}, u_{k-1})
-        words = self._words(self.rng)
-        if words is not None:  # NumPy's numbers, drawn ~3x faster (pcg64)
-            self._fill(words, self._noise)
-        else:
-            self.rng.standard_normal(out=self._noise)
+        self.rng.standard_normal(out=self._noise)
         inputs = MppiInputs(
             temperature=self.temperature,
             state=self._state,

@@ -1,6 +1,6 @@
 """The data of the CAPF kernel: its modes, settings, inputs, workspace and info fields.
 
-:func:`carrier_landing.control.capf_kernel.capf_kernel` takes its settings, the inputs of a
+:func:`carrier_landing.control.capf.kernel.capf_kernel` takes its settings, the inputs of a
 solve and its workspace as the NamedTuples below (Numba passes NamedTuples of scalars and
 arrays to compiled code) and writes its diagnostics into ``workspace.info`` at the indices
 of :data:`INFO`. The kernels compile the mode constants and :data:`INFO` in as constants:
@@ -29,8 +29,6 @@ OUTPUT_MEAN = 0
 OUTPUT_BEST = 1
 PRIOR_TRIM = 0  # i.i.d. Gaussian moves around trim (the traditional CAPF)
 PRIOR_INCREMENTAL = 1  # random walk from the parent's move (Eqs. 30-32)
-INPUTS_SOFT = 0  # input limits through the barrier, like the state constraints
-INPUTS_HARD = 1  # every move projected onto the box-and-increment set (Eq. 36)
 
 
 def target_features() -> str:
@@ -115,7 +113,7 @@ class CapfSettings(NamedTuple):
     ``OUTPUT_*``); ``parallel`` propagates the particles on all cores;
     ``held_importance_sampling`` skips the resampling that cannot help (no state jitter,
     after the last move, threshold below 1: the weights are accumulated instead, see
-    :func:`carrier_landing.control.capf_kernel.resampling_can_help`); ``vectorised``
+    :func:`carrier_landing.control.capf.kernel.resampling_can_help`); ``vectorised``
     runs the serial forward stage as SIMD passes over the particles (the same arithmetic
     per particle; ``False`` runs the particle-by-particle loop); ``paired_state_barrier``
     takes the state margins' barrier from the larger margin of each pair, set only where
@@ -214,7 +212,7 @@ class CapfInputs(NamedTuple):
         noise_x: standard normals of the state jitter, ``(H, N, 6)`` (read only where
             ``jitter > 0``).
         uniforms: uniforms in [0, 1) for resampling, one row per stage that may resample
-            (``R`` of :func:`~carrier_landing.control.capf_kernel.resampling_stages`, a
+            (``R`` of :func:`~carrier_landing.control.capf.kernel.resampling_stages`, a
             prefix of the horizon): ``(R, 1)`` for systematic, ``(R, N)`` for multinomial.
         jitter: std of the virtual process noise per state component, ``(6,)``.
     """

@@ -17,8 +17,8 @@ from __future__ import annotations
 from numba import prange
 from numba.extending import overload, register_jitable
 
-from carrier_landing.control.capf_stage import particle_stage, vector_stage
-from carrier_landing.control.capf_types import STAGE_VARIANT_OF, plain_settings
+from carrier_landing.control.capf.stage import particle_stage, vector_stage
+from carrier_landing.control.capf.types import STAGE_VARIANT_OF, plain_settings
 from carrier_landing.kernel_cache import njit
 from carrier_landing.vecmath import FASTMATH, INLINE_OPTIONS
 

@@ -1,7 +1,7 @@
 """The CAPF-NMPC kernel: one solve of Algorithm 1 as pure Numba code.
 
 The virtual estimation problem and the readings of the paper chosen here are stated in
-:mod:`carrier_landing.control.capf` and ``docs/control.md`` section 2. One call of
+:mod:`carrier_landing.control.capf.controller` and ``docs/control.md`` section 2. One call of
 :func:`capf_kernel`, for ``N`` particles over the horizon ``t = k .. k+H``:
 
 1. every particle starts at the measured state with the last applied control ``u_{k-1}``;
@@ -26,7 +26,7 @@ The virtual estimation problem and the readings of the paper chosen here are sta
    identical states enter its sums);
 5. the control is the smoothed mean of the first moves (Eq. 29) or the best one, and the
    diagnostics into ``workspace.info`` at the indices of
-   :data:`~carrier_landing.control.capf_types.INFO` (with the control's excess over the
+   :data:`~carrier_landing.control.capf.types.INFO` (with the control's excess over the
    hard input limits, which the controller reports).
 
 If every particle's weight is zero or non-finite the kernel returns the last control and
@@ -44,20 +44,19 @@ from __future__ import annotations
 import numpy as np
 from numba.extending import register_jitable
 
-from carrier_landing.control.capf_ffbsm import ffbsm_backward_step
-from carrier_landing.control.capf_forward import forward_stage
-from carrier_landing.control.capf_stage import FASTMATH, StageScales
-from carrier_landing.control.capf_types import (
+from carrier_landing.control.capf.ffbsm import ffbsm_backward_step
+from carrier_landing.control.capf.forward import forward_stage
+from carrier_landing.control.capf.stage import FASTMATH, StageScales
+from carrier_landing.control.capf.types import (
     INFO,
-    INPUTS_HARD,
     OUTPUT_MEAN,
     RESAMPLING_SYSTEMATIC,
     SMOOTHER_GENEALOGY,
     plain_settings,
 )
 from carrier_landing.control.problem import control_violation, project_control, state_margins
+from carrier_landing.control.sampling import INPUTS_HARD
 from carrier_landing.kernel_cache import njit
-from carrier_landing.pcg64 import fill_standard_normal, fill_uniform
 from carrier_landing.smc import (
     effective_sample_size,
     multinomial_resample,
@@ -73,11 +72,11 @@ def capf_kernel(settings, problem, aircraft, inputs, workspace):
     diagnostics into ``workspace.info``.
 
     Args:
-        settings: :class:`~carrier_landing.control.capf_types.CapfSettings`.
+        settings: :class:`~carrier_landing.control.capf.types.CapfSettings`.
         problem: the shared :class:`~carrier_landing.control.problem.ProblemParams`.
         aircraft: the controller's aircraft model parameters.
-        inputs: :class:`~carrier_landing.control.capf_types.CapfInputs` of this solve.
-        workspace: :class:`~carrier_landing.control.capf_types.CapfWorkspace` sized for
+        inputs: :class:`~carrier_landing.control.capf.types.CapfInputs` of this solve.
+        workspace: :class:`~carrier_landing.control.capf.types.CapfWorkspace` sized for
             ``settings``.
     """
     # Only the forward stage takes the variant's class (capf_forward); the rest is
@@ -152,17 +151,6 @@ def resampling_can_help(s, t, use_jitter):
     ):
         return False
     return True
-
-
-@njit(cache=True)
-def draw_solve_numbers(words, noise_u, noise_x, uniforms):
-    """A solve's random numbers from a PCG64 generator's state words
-    (:func:`carrier_landing.pcg64.state_words`), in the order and with the values of
-    NumPy's ``standard_normal(out=noise_u)``, ``standard_normal(out=noise_x)``,
-    ``random(out=uniforms)`` (an empty array draws nothing)."""
-    fill_standard_normal(words, noise_u)
-    fill_standard_normal(words, noise_x)
-    fill_uniform(words, uniforms)
 
 
 def resampling_stages(settings, use_jitter: bool) -> int:

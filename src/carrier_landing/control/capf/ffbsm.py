@@ -17,8 +17,8 @@ import numpy as np
 from numba.extending import register_jitable
 
 from carrier_landing import vecmath as vm
-from carrier_landing.control.capf_stage import FASTMATH
-from carrier_landing.control.capf_types import PRIOR_INCREMENTAL
+from carrier_landing.control.capf.stage import FASTMATH
+from carrier_landing.control.capf.types import PRIOR_INCREMENTAL
 from carrier_landing.kernel_cache import njit
 from carrier_landing.vecmath import INLINE_OPTIONS, float_bits
 

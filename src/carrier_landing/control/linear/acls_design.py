@@ -1,6 +1,6 @@
 """The design of the ``acls-pid`` gains: sequential loop shaping on the discrete linearisation.
 
-The structure (:mod:`carrier_landing.control.acls`), deviations from trim, per control
+The structure (:mod:`carrier_landing.control.linear.acls`), deviations from trim, per control
 period ``dt``::
 
     glide-slope loop   hdot_c = hdot_ref - K_h e_h                  (the ship's command)
@@ -18,7 +18,7 @@ glide-path error (``int eps = -e_h - K_h int e_h``): the F/A-18A ACLS's "altitud
 command plus path error with integral" (Urnes & Hess 1985, as recalled in
 ``shared/reference/realism.md`` section 4). ``hdot = V gamma``, so this is a flight-path loop.
 
-**Design model.** :func:`~carrier_landing.control.linearize.glide_path_model` at the trim:
+**Design model.** :func:`~carrier_landing.control.linear.linearize.glide_path_model` at the trim:
 the model's Jacobians, zero-order hold over ``dt``, plus first-order actuator lags where the
 run has them. The controller above is already discrete (forward-Euler integrators, the
 exact first-order filter), so every loop below is the exact discrete loop the controller
@@ -57,7 +57,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from carrier_landing.control.linearize import (
+from carrier_landing.control.linear.linearize import (
     E_H,
     Q_DEV,
     GlidePathModel,

@@ -19,7 +19,8 @@ with the wind of step ``t`` held (as the plant does over a control period), and 
 and margins at ``X_{t+1}`` use the wind of step ``t+1`` (the air the aircraft meets there).
 The causal controllers (:meth:`GradientNMPC.step`) know only the wind observed now and
 pass it repeated, which is the held-wind problem exactly; the non-causal ``oracle``
-(:mod:`carrier_landing.control.oracle`) passes the true future wind (:meth:`GradientNMPC.solve`).
+(:mod:`carrier_landing.control.gradient.oracle`) passes the true future wind
+(:meth:`GradientNMPC.solve`).
 
 * ``nmpc-ipopt`` solves the NLP to convergence with IPOPT (interior point, exact Hessian by
   algorithmic differentiation), warm-started from the shifted previous solution.
@@ -39,7 +40,7 @@ import casadi as ca
 import numpy as np
 
 from carrier_landing.aircraft.integrate import rk4_tuple
-from carrier_landing.control.interface import Observation
+from carrier_landing.control.interface import ControllerSetup, Observation
 from carrier_landing.control.problem import (
     NUM_STATE_MARGINS,
     load_penalty,
@@ -349,3 +350,15 @@ class GradientNMPC:
             v, float(np.max(self._lbx - w, initial=0.0)), float(np.max(w - self._ubx, initial=0.0))
         )
         return v if np.isfinite(v) else np.inf
+
+
+def build_ipopt_nmpc(setup: ControllerSetup) -> GradientNMPC:
+    """``nmpc-ipopt``: multiple shooting solved to convergence by IPOPT;
+    ``setup.settings`` is ``[controller.nmpc]``."""
+    return GradientNMPC(setup.problem, setup.aircraft, setup.settings, "ipopt")
+
+
+def build_rti_nmpc(setup: ControllerSetup) -> GradientNMPC:
+    """``nmpc-rti``: one SQP iteration per step (real-time iteration);
+    ``setup.settings`` is ``[controller.nmpc]``."""
+    return GradientNMPC(setup.problem, setup.aircraft, setup.settings, "rti")

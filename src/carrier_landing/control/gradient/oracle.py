@@ -6,7 +6,7 @@ a controller named in :data:`~carrier_landing.control.registry.NON_CAUSAL_CONTRO
 only) the true state, the true deck term of the reference at steps ``k .. k+H`` and the
 true wind at the same steps, and solves the shared NMPC problem
 (:mod:`carrier_landing.control.problem`) to convergence with IPOPT
-(:class:`~carrier_landing.control.gradient.GradientNMPC`, the wind a per-stage parameter).
+(:class:`~carrier_landing.control.gradient.nmpc.GradientNMPC`, the wind a per-stage parameter).
 No aircraft can know this; its result bounds what better deck and wind prediction could be
 worth to this controller, and it is labelled a bound wherever it appears, never a
 competitor (``docs/oracle.md``).
@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from carrier_landing.control.gradient import GradientNMPC
+from carrier_landing.control.gradient.nmpc import GradientNMPC
 from carrier_landing.control.interface import ControllerSetup, Observation
 from carrier_landing.errors import ControllerError
 
@@ -111,3 +111,8 @@ class OracleNMPC:
             "preview_time_s": preview_time,
             "solve_time_s": time.perf_counter() - start,
         }
+
+
+def build_oracle(setup: ControllerSetup) -> OracleNMPC:
+    """``oracle``: the non-causal bound (IPOPT on the true future)."""
+    return OracleNMPC(setup)

@@ -28,9 +28,9 @@ descendants) and ``ffbsm`` (O(N^2 H), forward-filtering backward-smoothing, Eqs.
 with the transition density of the virtual system; with zero jitter and ``H_c = 1`` it
 gives the same control as ``genealogy``, the default, which costs less).
 
-Code: one solve is :func:`carrier_landing.control.capf_kernel.capf_kernel` (pure Numba;
+Code: one solve is :func:`carrier_landing.control.capf.kernel.capf_kernel` (pure Numba;
 its modes, settings, inputs, workspace and info fields are in
-:mod:`carrier_landing.control.capf_types`). This module turns a
+:mod:`carrier_landing.control.capf.types`). This module turns a
 :class:`~carrier_landing.config.CapfConfig` into kernel settings and holds
 :class:`CapfController`, a :class:`~carrier_landing.control.interface.Controller`.
 """
@@ -42,12 +42,9 @@ import time
 import numpy as np
 
 from carrier_landing.compiled import CompiledCalls, entry_point
-from carrier_landing.control.capf_kernel import capf_kernel, draw_solve_numbers, resampling_stages
-from carrier_landing.control.capf_types import (
+from carrier_landing.control.capf.kernel import capf_kernel, resampling_stages
+from carrier_landing.control.capf.types import (
     INFO_NAMES,
-    INPUTS_HARD,
-    INPUTS_SOFT,
-    NUM_INFO,
     OUTPUTS,
     PRIOR_INCREMENTAL,
     PRIOR_TRIM,
@@ -58,23 +55,24 @@ from carrier_landing.control.capf_types import (
     allocate_workspace,
     kernel_settings,
 )
-from carrier_landing.control.interface import Observation, copy_observation
+from carrier_landing.control.interface import ControllerSetup, Observation, copy_observation
 from carrier_landing.control.problem import project_control
 from carrier_landing.control.rollout import check_paired_state_barrier, paired_state_barrier_exact
-from carrier_landing.pcg64 import WordsView
+from carrier_landing.control.sampling import (
+    INPUTS_HARD,
+    INPUTS_SOFT,
+    PARALLEL_MIN_PARTICLES,
+    adapt_temperature,
+)
 
 __all__ = [
     "CONTROLLER_INFO_NAMES",
     "INFO_NAMES",
-    "PARALLEL_MIN_PARTICLES",
     "CapfController",
-    "adapt_temperature",
     "CapfSettings",
     "build_capf_settings",
 ]
 
-# Threads pay off only for large particle sets (a parallel region costs ~10 us).
-PARALLEL_MIN_PARTICLES = 128
 # The kernel's diagnostics (the hard-limit excess the last of them), then the step's time.
 CONTROLLER_INFO_NAMES = (*INFO_NAMES, "solve_time_s")
 
@@ -118,17 +116,6 @@ def build_capf_settings(
     )
 
 
-def adapt_temperature(temperature: float, ess_fraction: float, target: float) -> float:
-    """The next ``lambda`` towards a target effective-sample-size fraction (the CAPF's and
-    MPPI's rule): ``lambda sqrt(target / max(ESS / N, 1e-3))``, kept in ``[1e-9, 1e9]``.
-
-    It raises ``lambda`` when too few samples carry weight and lowers it otherwise (the
-    square root: half the step in ``log lambda`` that would match the ratio at once).
-    """
-    ratio = target / max(ess_fraction, 1e-3)
-    return min(max(temperature * ratio**0.5, 1e-9), 1e9)
-
-
 class CapfController(CompiledCalls):
     """A CAPF-NMPC controller (a :class:`~carrier_landing.control.interface.Controller`):
     the kernel's workspace, the random stream and the temperature.
@@ -152,7 +139,7 @@ class CapfController(CompiledCalls):
 
     name = "capf"
     info_names = CONTROLLER_INFO_NAMES
-    _compiled_calls = ("_kernel", "_draw")  # pickles without them (compiled.CompiledCalls)
+    _compiled_calls = ("_kernel",)  # pickles without them (compiled.CompiledCalls)
 
     def __init__(
         self,
@@ -178,7 +165,6 @@ class CapfController(CompiledCalls):
         self.jitter = np.array(state_jitter, dtype=float)
         self._use_jitter = bool(np.any(self.jitter > 0))
         self.__dict__.update(self._buffers(settings))
-        self._words = WordsView()  # the kernels draw NumPy's numbers themselves (pcg64)
         self._resolve_calls()
 
     def _buffers(self, settings: CapfSettings) -> dict[str, np.ndarray]:
@@ -199,14 +185,6 @@ class CapfController(CompiledCalls):
             "_uniforms": np.zeros((rows, 1 if systematic else n)),
             "workspace": allocate_workspace(n, h),
         }
-
-    def _loaded(self, state: dict) -> dict:
-        workspace = state["workspace"]
-        if workspace.info.shape != (NUM_INFO,):  # pickled before the kernel had NUM_INFO
-            state = {**state, "workspace": workspace._replace(info=np.zeros(NUM_INFO))}
-        if "_words" not in state:  # pickled before the draws were compiled
-            state = {**state, "_words": WordsView()}
-        return state
 
     def _check_sizes(self) -> None:
         """Refuse settings whose sizes no longer fit the held arrays (the kernel does not
@@ -230,7 +208,7 @@ class CapfController(CompiledCalls):
         once on a scratch two-particle, one-step solve: the argument types of a real solve,
         so the kernel is compiled (or loaded from the cache) and the threads started, with
         no draw from ``rng``. The kernel is given the settings as their stage variant's
-        class (:func:`~carrier_landing.control.capf_types.kernel_settings`: only that
+        class (:func:`~carrier_landing.control.capf.types.kernel_settings`: only that
         variant is compiled). Run when the controller is built or unpickled, and by the
         first step after ``settings`` is assigned, which raises ``ValueError`` here for
         settings a controller could not be built with."""
@@ -256,8 +234,6 @@ class CapfController(CompiledCalls):
         capf_kernel(scratch, p, self.aircraft, inputs, allocate_workspace(2, 1))
         # Called without the dispatcher's type resolution of the NamedTuples (~10 us).
         self._kernel = entry_point(capf_kernel, scratch, p, self.aircraft, inputs, self.workspace)
-        self._draw = entry_point(draw_solve_numbers, np.zeros(4, dtype=np.uint64),
-                                 self._noise_u, self._noise_x, self._uniforms)  # fmt: skip
 
     def reset(self, initial_control: np.ndarray) -> None:
         """Start a run: the temperature goes back to its initial value (the previous
@@ -276,15 +252,11 @@ class CapfController(CompiledCalls):
             self._resolve_calls()
         copy_observation(observation, self._state, self._last_control, self._deck, self.horizon)
         rng = self.rng
-        words = self._words(rng)
-        if words is not None:  # the same numbers as NumPy's calls below, ~3x faster
-            self._draw(words, self._noise_u, self._noise_x, self._uniforms)
-        else:
-            rng.standard_normal(out=self._noise_u)
-            if self._use_jitter:
-                rng.standard_normal(out=self._noise_x)
-            if self._uniforms.size:
-                rng.random(out=self._uniforms)
+        rng.standard_normal(out=self._noise_u)
+        if self._use_jitter:
+            rng.standard_normal(out=self._noise_x)
+        if self._uniforms.size:
+            rng.random(out=self._uniforms)
         inputs = CapfInputs(
             self.temperature,
             self._state,
@@ -316,3 +288,28 @@ class CapfController(CompiledCalls):
             )
         info["solve_time_s"] = time.perf_counter() - start
         return np.array((ue, ut)), info
+
+
+def _build_capf(setup: ControllerSetup, improved: bool) -> CapfController:
+    cfg = setup.settings
+    return CapfController(
+        build_capf_settings(cfg, improved, setup.problem),
+        setup.problem,
+        setup.aircraft,
+        setup.rng,
+        cfg.state_jitter,
+        cfg.temperature,
+        cfg.target_ess_fraction,
+    )
+
+
+def build_improved_capf(setup: ControllerSetup) -> CapfController:
+    """``capf-improved``: incremental sampling and hybrid constraints (Eqs. 30-36);
+    ``setup.settings`` is ``[controller.capf_improved]``."""
+    return _build_capf(setup, improved=True)
+
+
+def build_traditional_capf(setup: ControllerSetup) -> CapfController:
+    """``capf``: the traditional CAPF of the paper's ref. [23] (every constraint soft);
+    ``setup.settings`` is ``[controller.capf]``."""
+    return _build_capf(setup, improved=False)

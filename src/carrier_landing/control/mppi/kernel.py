@@ -41,9 +41,9 @@ from numba import prange
 from numba.extending import register_jitable
 
 from carrier_landing import vecmath as vm
-from carrier_landing.control.capf_types import INPUTS_HARD
 from carrier_landing.control.problem import project_control, state_margins
 from carrier_landing.control.rollout import rollout_sequence
+from carrier_landing.control.sampling import INPUTS_HARD
 from carrier_landing.kernel_cache import njit
 
 # Smoothing filters of the updated sequence (MppiSettings.smoothing).

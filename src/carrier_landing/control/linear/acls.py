@@ -33,7 +33,7 @@ its error would drive it further in (conditional integration: no wind-up).
   noise of a 0.2 m/s wind error, so an alpha-holding APC would fly the noise
   (``docs/baselines.md``). At 1 g the two hold the same condition.
 
-Gains: :func:`~carrier_landing.control.acls_design.design_acls` on the linearisation at
+Gains: :func:`~carrier_landing.control.linear.acls_design.design_acls` on the linearisation at
 the run's trim (with the run's actuator lags), margins in :meth:`AclsPid.design_report`.
 """
 
@@ -46,8 +46,13 @@ import numpy as np
 
 from carrier_landing.aircraft.model import air_data, inertial_velocity
 from carrier_landing.aircraft.state import DELTA_E, DELTA_T, H, Q, X
-from carrier_landing.control.acls_design import AclsGains, AclsSpec, design_acls, design_report
 from carrier_landing.control.interface import ControllerSetup, Observation
+from carrier_landing.control.linear.acls_design import (
+    AclsGains,
+    AclsSpec,
+    design_acls,
+    design_report,
+)
 from carrier_landing.control.problem import project_control
 from carrier_landing.guidance.glide_slope import glide_slope_height
 
@@ -161,3 +166,8 @@ class AclsPid:
             "acls_deck_term_m": float(z_f),
         }
         return np.array([limited_e, limited_t]), info
+
+
+def build_acls(setup: ControllerSetup) -> AclsPid:
+    """``acls-pid``: the classic ACLS loops."""
+    return AclsPid(setup)

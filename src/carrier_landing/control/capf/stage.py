@@ -36,9 +36,7 @@ import numpy as np
 from numba.extending import register_jitable
 
 from carrier_landing.aircraft.integrate import rk4_tuple
-from carrier_landing.control.capf_types import (
-    INPUTS_HARD,
-    INPUTS_SOFT,
+from carrier_landing.control.capf.types import (
     NUM_MARGIN_PAIRS,
     PRIOR_INCREMENTAL,
     whole_lane_blocks,
@@ -54,6 +52,7 @@ from carrier_landing.control.rollout import (
     stage_transition,
     store_column,
 )
+from carrier_landing.control.sampling import INPUTS_HARD, INPUTS_SOFT
 from carrier_landing.vecmath import FASTMATH as FASTMATH  # the kernels' flags, re-exported
 from carrier_landing.vecmath import INLINE_OPTIONS, compiled_apart, wide_vectors
 

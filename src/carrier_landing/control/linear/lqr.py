@@ -1,6 +1,6 @@
 """``lqr``: a linear-quadratic regulator with integral action and deck preview (LQI).
 
-**Model.** :func:`~carrier_landing.control.linearize.glide_path_model` at the run's trim,
+**Model.** :func:`~carrier_landing.control.linear.linearize.glide_path_model` at the run's trim,
 discretised by zero-order hold over ``dt`` (with the run's actuator lags as states where it
 has them), augmented with the integral of the glide-path error and the last command::
 
@@ -37,7 +37,7 @@ actuator limits.
 
 **What it sees.** The measured state; the air-relative ``u_r, w_r`` from the sensed wind
 (:func:`~carrier_landing.aircraft.model.air_data`; in a constant wind they obey the
-still-air equations exactly, :mod:`carrier_landing.control.linearize`); the reference's
+still-air equations exactly, :mod:`carrier_landing.control.linear.linearize`); the reference's
 deck term; its own actuator states, propagated from its commands by the design model's
 lag rows (the servo's rate limit left out).
 """
@@ -54,7 +54,7 @@ from scipy.linalg import solve_discrete_are
 from carrier_landing.aircraft.model import air_data
 from carrier_landing.aircraft.state import NUM_CONTROLS, THETA, H, Q, X
 from carrier_landing.control.interface import ControllerSetup, Observation
-from carrier_landing.control.linearize import (
+from carrier_landing.control.linear.linearize import (
     E_H,
     GLIDE_PATH_STATES,
     Q_DEV,
@@ -281,3 +281,8 @@ class Lqr:
             "lqr_wind_delta_e_rad": float(-d.k_inf[0] * held),
         }
         return limited, info
+
+
+def build_lqr(setup: ControllerSetup) -> Lqr:
+    """``lqr``: LQI with deck preview."""
+    return Lqr(setup)
