@@ -35,5 +35,5 @@ bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench_environment.py
 
 clean:
-	rm -rf $(VENV) results .pytest_cache
-	find src -name "*.nbi" -delete -o -name "*.nbc" -delete -o -name "*.nbi.lock" -delete
+	rm -rf $(VENV) results .pytest_cache $${XDG_CACHE_HOME:-$$HOME/.cache}/carrier_landing
+	find src -name "*.nbi" -delete -o -name "*.nbc" -delete

@@ -11,11 +11,11 @@ from numba import njit
 
 import carrier_landing as cl
 from capf_oracles import PRESET, PROBLEM, barrier_square
-from carrier_landing.control.capf.stage import FASTMATH
 from carrier_landing.control.problem import state_margins
 from carrier_landing.control.rollout import paired_state_barrier_exact, stage_cost_penalty
 from carrier_landing.control.sampling import INPUTS_HARD
 from carrier_landing.simulation.setup import build_run
+from carrier_landing.vecmath import FASTMATH
 
 WIND = (-5.0, 1.0)
 ALPHA = 10.0

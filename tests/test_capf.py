@@ -317,17 +317,19 @@ def _narrow_box_controller(n, temperature, threshold, seed=3):
                            problem=narrow)  # fmt: skip
 
 
-def test_every_weight_and_diagnostic_against_direct_rollouts():
+@pytest.mark.parametrize("deck", [np.zeros(9), np.linspace(0.0, 1.6, 9)], ids=["still", "ramp"])
+def test_every_weight_and_diagnostic_against_direct_rollouts(deck):
     """Without resampling each particle keeps its one held move, so its filtering weight
     after t stages is softmax(-nll_t) of that (projected) move, with nll_t rolled out
     directly; the smoothed weights, the ESS, the expected and best cost, the distinct
-    count and the worst state margin of the lowest-cost path all follow from those."""
+    count and the worst state margin of the lowest-cost path all follow from those. With a
+    deck that rises 0.2 m a step the cost at horizon step t reads the deck predicted for
+    t (a kernel that read another step's deck would weigh the moves differently)."""
     from capf_oracles import held_move_sums
 
     n, temperature = 300, 20.0
     x0 = start_state(1.0)
     u_prev = TRIM.control()
-    deck = np.zeros(9)
     c = _narrow_box_controller(n, temperature, 0.0)
     _, info = c.step(observe(x0, deck))
     ws = c.workspace

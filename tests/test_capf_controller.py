@@ -17,25 +17,18 @@ from carrier_landing.control.capf.controller import INFO_NAMES, CapfController
 from carrier_landing.control.interface import Controller, check_controller
 
 
-@pytest.mark.parametrize("vectorised", [False, True])
 @pytest.mark.parametrize("improved", [True, False])
-def test_serial_and_parallel_forward_stages_give_the_same_numbers(improved, vectorised):
+def test_serial_and_parallel_forward_stages_give_the_same_numbers(improved):
     """The forward stage on one core and on all (moves per step, jitter and resampling, so
     that every branch is taken): the integer arrays agree exactly, the others to round-off
-    (1e-12). The vectorised path's serial loop and parallel chunks are compiled into
-    different callers (and cached separately), where fast-math may fuse a multiply-add
-    differently. The particle-by-particle path runs one compiled body on both
-    (``vecmath.compiled_apart``), whose copy LLVM still optimises in each caller's module:
-    on an AVX-512 CPU the two came out bit for bit the same, on an AVX2 one (AMD Zen 3)
-    the traditional method's soft-input penalty differed by 1 ulp."""
+    (1e-12): the serial stage and the parallel chunks are compiled into different
+    callers, where fast-math may fuse a multiply-add differently."""
     kwargs = dict(
         smoother="ffbsm", threshold=0.8, seed=12, horizon=6, control_horizon=3,
         jitter=(0.01, 0.01, 0.02, 0.02, 1e-4, 1e-3), improved=improved,
     )  # fmt: skip
     serial = make_controller(150, 0.05, 2.0, parallel=False, **kwargs)
     parallel = make_controller(150, 0.05, 2.0, parallel=True, **kwargs)
-    for c in (serial, parallel):
-        c.settings = c.settings._replace(vectorised=vectorised)
     assert not serial.settings.parallel and parallel.settings.parallel
     observation = observe(start_state(2.0), np.zeros(7))
     us, info_s = serial.step(observation)

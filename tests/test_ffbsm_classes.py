@@ -30,8 +30,8 @@ from carrier_landing.control.capf.ffbsm import (
     _state_classes,
     ffbsm_backward_step,
 )
-from carrier_landing.control.capf.stage import FASTMATH
 from carrier_landing.control.capf.types import allocate_workspace
+from carrier_landing.vecmath import FASTMATH
 
 
 @njit(fastmath=FASTMATH, error_model="numpy")

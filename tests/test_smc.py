@@ -11,7 +11,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
 
-from carrier_landing.control.capf.stage import FASTMATH
 from carrier_landing.smc import (
     effective_sample_size,
     multinomial_resample_array,
@@ -19,6 +18,7 @@ from carrier_landing.smc import (
     softplus_barrier,
     systematic_resample_array,
 )
+from carrier_landing.vecmath import FASTMATH
 
 
 def test_normalize_log_weights_is_softmax_and_logsumexp():

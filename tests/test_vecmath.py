@@ -12,16 +12,12 @@ the compensated reductions).
 
 from __future__ import annotations
 
-import re
-
-import llvmlite.binding as ll
 import numpy as np
 import pytest
 from numba import njit
-from numba.extending import register_jitable
 
 from carrier_landing import vecmath as vm
-from carrier_landing.control.capf.stage import FASTMATH
+from carrier_landing.vecmath import FASTMATH
 
 N = 400_000
 
@@ -222,37 +218,6 @@ def test_reduction_constants_sum_to_pi_and_ln2():
             assert mantissa == np.floor(mantissa)
 
 
-def test_a_loop_over_them_calls_no_library_function():
-    """The compiled loop has no call to the C library's exp / sin / cos / atan2 / log1p and,
-    on a machine with AVX2, is vectorised (packed double arithmetic in the assembly)."""
-    _compiled(np.zeros(4))
-    sig = _active.signatures[0]
-    llvm_ir = _active.inspect_llvm(sig)
-    calls = set(re.findall(r"call [^@]*@([A-Za-z_][\w.]*)", llvm_ir))
-    libm = {c for c in calls if re.match(r"(llvm\.)?(exp|sin|cos|atan2|log1p|log)(\.|$)", c)}
-    assert not libm, libm
-    if "+avx2" in ll.get_host_cpu_features().flatten():
-        asm = _active.inspect_asm(sig)
-        assert len(re.findall(r"pd\s+%[yz]mm", asm)) > 50
-
-
-def _sum_of_exps(x, out):
-    for i in range(x.shape[0]):
-        j = np.uint64(i)
-        out[j] = vm.exp(x[j]) + vm.sin(x[j])
-
-
-@njit(error_model="numpy")
-def _wide_loop(x, out):
-    vm.wide_vectors()  # the same loop as _sum_of_exps: the mark must be where the loop is
-    for i in range(x.shape[0]):
-        j = np.uint64(i)
-        out[j] = vm.exp(x[j]) + vm.sin(x[j])
-
-
-_narrow_loop = njit(error_model="numpy")(_sum_of_exps)
-
-
 # AVX-512 CPUs whose LLVM tuning prefers 256-bit vectors (LLVM's X86 "prefer-256-bit"
 # tuning): there an unmarked loop gets none.
 PREFER_256_BIT = {
@@ -260,54 +225,6 @@ PREFER_256_BIT = {
     "icelake-server", "tigerlake", "rocketlake", "alderlake", "sapphirerapids",
     "emeraldrapids", "graniterapids", "graniterapids-d",
 }  # fmt: skip
-
-
-def _definitions(compiled, name):
-    """The definitions of ``name`` in ``compiled``'s IR (each from its header line on),
-    leaving out its Python and C wrappers."""
-    llvm_ir = compiled.inspect_llvm(compiled.signatures[0])
-    out = []
-    for definition in llvm_ir.split("\ndefine ")[1:]:
-        line = definition.split("\n", 1)[0]
-        if name in line and "cpython" not in line and "cfunc" not in line:
-            out.append(definition)
-    return out
-
-
-def _attributes(compiled, name):
-    """The LLVM attributes (inline and from its attribute groups) of each definition of
-    ``name`` in ``compiled``'s IR, leaving out its Python and C wrappers."""
-    llvm_ir = compiled.inspect_llvm(compiled.signatures[0])
-    groups = dict(re.findall(r"^attributes (#\d+) = \{(.*)\}$", llvm_ir, re.MULTILINE))
-    out = []
-    for definition in _definitions(compiled, name):
-        line = definition.split("\n", 1)[0]
-        out.append(line + " " + " ".join(groups.get(g, "") for g in re.findall(r"#\d+", line)))
-    return out
-
-
-def test_wide_vectors_marks_its_function_only_and_changes_no_number(rng):
-    """``wide_vectors()`` sets LLVM's ``prefer-vector-width`` to 512 on the function that
-    calls it and on no other, and the loop gives the same bits as without it; on an
-    AVX-512 machine that loop is compiled to 512-bit packed arithmetic and the other to
-    none (LLVM's default for these CPUs is 256-bit). The mark acts where the loop is
-    compiled: a loop in a helper that is not marked keeps the default width."""
-    x = rng.uniform(-5.0, 5.0, 1000)
-    narrow, wide = np.empty_like(x), np.empty_like(x)
-    _narrow_loop(x, narrow)
-    _wide_loop(x, wide)
-    assert np.array_equal(narrow, wide)
-    wide_defs = _attributes(_wide_loop, "_wide_loop")
-    narrow_defs = _attributes(_narrow_loop, "_sum_of_exps")
-    assert len(wide_defs) == len(narrow_defs) == 1
-    assert '"prefer-vector-width"="512"' in wide_defs[0]
-    assert "prefer-vector-width" not in narrow_defs[0]
-    if "+avx512f" in ll.get_host_cpu_features().flatten():
-        zmm = {f: len(re.findall(r"pd\s+%zmm", f.inspect_asm(f.signatures[0])))
-               for f in (_narrow_loop, _wide_loop)}  # fmt: skip
-        assert zmm[_wide_loop] > 20, zmm
-        if ll.get_host_cpu_name() in PREFER_256_BIT:
-            assert zmm[_narrow_loop] == 0, zmm
 
 
 @njit
@@ -331,7 +248,6 @@ def test_float_bits_are_the_ieee_bits():
 def _finite_of_computed(x, out):
     """``vm.isfinite`` of a value computed under the kernels' flags, in a SIMD loop and
     in a scalar one (the pattern whose ``math.isfinite`` LLVM folded to true)."""
-    vm.wide_vectors()
     for i in range(np.uint64(x.shape[0])):
         out[0, i] = vm.isfinite(2.0 * x[i] * x[i] + 1.0)
     for i in range(x.shape[0]):
@@ -351,44 +267,3 @@ def test_isfinite_holds_under_the_kernels_fast_math_flags():
     np.testing.assert_array_equal(out[0], np.isfinite(computed))
     np.testing.assert_array_equal(out[1], np.where(np.isfinite(computed), computed, np.inf))
     assert [vm.isfinite(v) for v in (1.0, np.nan, -np.inf)] == [True, False, False]
-
-
-def _apart_body(x):
-    vm.compiled_apart()
-    return 2.0 * x + 1.0
-
-
-def _plain_body(x):
-    return 2.0 * x + 1.0
-
-
-_apart = njit(error_model="numpy")(_apart_body)
-_plain = njit(error_model="numpy")(_plain_body)
-
-
-@register_jitable(forceinline=True)
-def _force_inlined(x):
-    return _apart(x) + _plain(x)
-
-
-@njit(error_model="numpy")
-def _caller(x):
-    return _force_inlined(x)
-
-
-def test_compiled_apart_keeps_its_function_out_of_its_callers():
-    """A function compiled for a call from a force-inlined one is force-inlined too (Numba
-    passes the option on: ``_plain``); ``compiled_apart()`` makes its function
-    ``noinline`` instead, so that every caller calls the same compiled code (the CAPF's
-    particle-by-particle stage: the same bits on one core and on all)."""
-    assert _caller(1.0) == 6.0
-    apart, plain = _attributes(_caller, "_apart_body"), _attributes(_caller, "_plain_body")
-    assert len(apart) == 1
-    assert "noinline" in apart[0] and "alwaysinline" not in apart[0]
-    # The plain one was inlined and its definition dropped, or it is still marked so.
-    assert not plain or "alwaysinline" in plain[0]
-    caller = _definitions(_caller, "_caller")
-    assert len(caller) == 1
-    calls = re.findall(r"call [^\n]*@(\S+?)\(", caller[0])
-    assert any("_apart_body" in c for c in calls), calls
-    assert not any("_plain_body" in c for c in calls), calls

@@ -80,48 +80,6 @@ def float_bits(typingctx, value):
     return sig, codegen
 
 
-@intrinsic
-def wide_vectors(typingctx):
-    """Let LLVM use the widest vectors of the CPU (512-bit on AVX-512) in the function that
-    calls this (its LLVM attribute ``"prefer-vector-width"="512"``; generates no code).
-
-    LLVM's default for the AVX-512 CPUs of recent years is to prefer 256-bit vectors in
-    auto-vectorised loops, and Numba sets that for the whole process. The attribute changes
-    it for one compiled function only; on a CPU without AVX-512 it changes nothing. It acts
-    where LLVM vectorises the loop: in the compiled function that holds the loop, which
-    Numba optimises before linking it into its callers, so marking a caller instead does
-    nothing (``tests/test_vecmath.py``). The numbers are those of the 256-bit code: each
-    particle's arithmetic is the same, only more particles share an instruction.
-    """
-
-    def codegen(context, builder, signature, args):
-        # llvmlite's attribute set accepts only its list of named attributes; this one is
-        # an LLVM string attribute, which it writes out as given.
-        set.add(builder.function.attributes, '"prefer-vector-width"="512"')
-        return context.get_dummy_value()
-
-    return types.none(), codegen
-
-
-@intrinsic
-def compiled_apart(typingctx):
-    """Keep the compiled function that calls this out of its callers: LLVM's ``noinline``
-    attribute (generates no code). Each caller then calls a copy of it of its own rather
-    than inlining it, so it is optimised as one function, not into each caller under
-    fast-math. LLVM still optimises the copy linked into each caller's module: the CAPF's
-    particle-by-particle stage on one core and on all gave the same bits on an AVX-512
-    CPU, and 1 ulp apart in one term on an AVX2 one (``tests/test_capf_controller.py``)."""
-
-    def codegen(context, builder, signature, args):
-        # Numba compiles a function called from a force-inlined one force-inlined as well
-        # (the option is inherited), which this overrides.
-        builder.function.attributes.discard("alwaysinline")
-        builder.function.attributes.add("noinline")
-        return context.get_dummy_value()
-
-    return types.none(), codegen
-
-
 # 1.5 * 2^52: adding it to an integral float |k| < 2^51 puts k in the low bits of the
 # sum's mantissa, so k as an integer is the difference of the two bit patterns. A
 # float-to-int64 conversion has no vector instruction before AVX-512 (LLVM then converts
@@ -385,7 +343,7 @@ _EXPONENT_BITS = 0x7FF0000000000000
 def isfinite(x):
     """``math.isfinite(x)``; in a kernel, a test of the exponent bits.
 
-    With the kernels' fast-math flags together (``capf_stage.FASTMATH``, no ``nnan`` or
+    With the kernels' fast-math flags together (:data:`FASTMATH`, no ``nnan`` or
     ``ninf`` among them), LLVM folded ``math.isfinite`` of a computed value to true: a NaN
     cost passed a finiteness check in the CAPF's cost pass, though none of the flags
     folds it alone (``tests/test_vecmath.py``). An integer test of the bits is out of the

@@ -14,7 +14,7 @@ resampled, so a particle's path is only known stage by stage.
 The ``settings`` argument is any NamedTuple with the fields ``substeps``,
 ``barrier_alpha``, ``barrier_beta``, ``paired_state_barrier``
 (:func:`paired_state_barrier_exact`) and ``input_constraints`` (``INPUTS_SOFT`` or
-``INPUTS_HARD`` of :mod:`carrier_landing.control.capf.types`): the CAPF's and MPPI's
+``INPUTS_HARD`` of :mod:`carrier_landing.control.sampling`): the CAPF's and MPPI's
 settings both have them, and Numba compiles one specialisation for each.
 """
 
@@ -23,8 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import types
-from numba.extending import overload, register_jitable
+from numba.extending import register_jitable
 
 from carrier_landing import vecmath as vm
 from carrier_landing.aircraft.integrate import rk4_tuple
@@ -60,41 +59,24 @@ def barrier_square(g, alpha, beta):
     return 0.0 if barrier_vanishes(g, beta) else phi * phi
 
 
-def written_out(name: str, arguments: str, body: str):
-    """A function ``name(arguments)`` compiled from the source lines ``body``: the
-    overloads below write a loop over a tuple out term by term (a loop over a tuple
-    compiles to a switch on the index, which stops the vectoriser)."""
-    namespace = {"square": barrier_square}
-    exec(f"def {name}({arguments}):\n{body}", namespace)  # noqa: S102 (generated per length)
-    return namespace[name]
-
-
+@register_jitable(**INLINE_OPTIONS)
 def barrier_sum(margins, alpha, beta):
     """``sum phi(g)^2`` over a tuple of margins (:func:`barrier_square` of each)."""
-    return sum(barrier_square(g, alpha, beta) for g in margins)
+    total = 0.0
+    for g in margins:
+        total += barrier_square(g, alpha, beta)
+    return total
 
 
-@overload(barrier_sum, jit_options=INLINE_OPTIONS)
-def _barrier_sum_overload(margins, alpha, beta):
-    # One written-out sum per tuple length.
-    if not isinstance(margins, types.UniTuple):
-        return None
-    terms = " + ".join(f"square(margins[{i}], alpha, beta)" for i in range(margins.count))
-    return written_out("barrier_sum", "margins, alpha, beta", f"    return {terms or '0.0'}\n")
-
-
-def larger_of_pairs(margins):
-    """``(max(g_0, g_1), max(g_2, g_3), ...)`` of a tuple of an even number of margins."""
-    return tuple(max(margins[i], margins[i + 1]) for i in range(0, len(margins), 2))
-
-
-@overload(larger_of_pairs, jit_options=INLINE_OPTIONS)
-def _larger_of_pairs_overload(margins):
-    # Written out per tuple length, as barrier_sum.
-    if not isinstance(margins, types.UniTuple) or margins.count % 2:
-        return None
-    terms = "".join(f"max(margins[{i}], margins[{i + 1}]), " for i in range(0, margins.count, 2))
-    return written_out("larger_of_pairs", "margins", f"    return ({terms})\n")
+@register_jitable(**INLINE_OPTIONS)
+def paired_barrier_sum(margins, alpha, beta):
+    """``sum phi(g)^2`` over the larger margin of each pair ``(g_0, g_1), (g_2, g_3), ...``
+    of a tuple of an even number of margins (exact where
+    :func:`paired_state_barrier_exact`)."""
+    total = 0.0
+    for i in range(0, len(margins), 2):
+        total += barrier_square(max(margins[i], margins[i + 1]), alpha, beta)
+    return total
 
 
 def paired_state_barrier_exact(problem, beta: float) -> bool:
@@ -179,14 +161,14 @@ def stage_cost_penalty(
     ``(J_t, sum phi(g)^2)`` (arguments as :func:`stage_transition`, ``state`` = ``x_{t+1}``):
     :func:`stage_cost_margins`, then the barrier over the state margins (the larger of each
     pair where ``settings.paired_state_barrier``) and, with soft inputs, :func:`input_barrier`.
-    The CAPF's vectorised stage sums the same terms pass by pass (``capf_stage._cost_lanes``).
+    The CAPF's stage sums the same terms pass by pass (``capf.lanes.cost_and_penalty``).
     """
     cost, margins = stage_cost_margins(
         problem, aircraft, state, control, previous_control, deck_heave_m, wind_x, wind_h
     )
     alpha, beta = settings.barrier_alpha, settings.barrier_beta
     if settings.paired_state_barrier:  # exact then (paired_state_barrier_exact)
-        penalty = barrier_sum(larger_of_pairs(margins), alpha, beta)
+        penalty = paired_barrier_sum(margins, alpha, beta)
     else:
         penalty = barrier_sum(margins, alpha, beta)
     if settings.input_constraints == INPUTS_SOFT:
@@ -254,19 +236,3 @@ def rollout_sequence(
         penalty_sum += penalty
         prev = control
     return cost_sum, penalty_sum
-
-
-def store_column(lanes, row, j, values):
-    """``lanes[row + i, j] = values[i]`` for each value of a tuple (a SIMD pass writing
-    several rows of one column)."""
-    for i, value in enumerate(values):
-        lanes[row + i, j] = value
-
-
-@overload(store_column, jit_options=INLINE_OPTIONS)
-def _store_column_overload(lanes, row, j, values):
-    # Written out per tuple length (rollout.written_out).
-    if not isinstance(values, types.UniTuple):
-        return None
-    body = "".join(f"    lanes[row + {i}, j] = values[{i}]\n" for i in range(values.count))
-    return written_out("store_column", "lanes, row, j, values", body or "    pass\n")

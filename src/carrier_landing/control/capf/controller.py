@@ -42,7 +42,11 @@ import time
 import numpy as np
 
 from carrier_landing.compiled import CompiledCalls, entry_point
-from carrier_landing.control.capf.kernel import capf_kernel, resampling_stages
+from carrier_landing.control.capf.kernel import (
+    capf_kernel,
+    capf_kernel_parallel,
+    resampling_stages,
+)
 from carrier_landing.control.capf.types import (
     INFO_NAMES,
     OUTPUTS,
@@ -53,7 +57,6 @@ from carrier_landing.control.capf.types import (
     CapfInputs,
     CapfSettings,
     allocate_workspace,
-    kernel_settings,
 )
 from carrier_landing.control.interface import ControllerSetup, Observation, copy_observation
 from carrier_landing.control.problem import project_control
@@ -207,9 +210,7 @@ class CapfController(CompiledCalls):
         """Check ``settings`` and derive what the steps read from them, then run the kernel
         once on a scratch two-particle, one-step solve: the argument types of a real solve,
         so the kernel is compiled (or loaded from the cache) and the threads started, with
-        no draw from ``rng``. The kernel is given the settings as their stage variant's
-        class (:func:`~carrier_landing.control.capf.types.kernel_settings`: only that
-        variant is compiled). Run when the controller is built or unpickled, and by the
+        no draw from ``rng``. Run when the controller is built or unpickled, and by the
         first step after ``settings`` is assigned, which raises ``ValueError`` here for
         settings a controller could not be built with."""
         p = self.problem
@@ -217,8 +218,7 @@ class CapfController(CompiledCalls):
         self._check_sizes()
         self._soft_inputs = self.settings.input_constraints == INPUTS_SOFT
         self._resolved_for = self.settings
-        self._kernel_settings = kernel_settings(self.settings)
-        scratch = self._kernel_settings._replace(num_particles=2, horizon=1, control_horizon=1)
+        scratch = self.settings._replace(num_particles=2, horizon=1, control_horizon=1)
         inputs = CapfInputs(
             temperature=1.0,
             state=np.array([0.0, 0.0, p.speed_ref_mps, 0.0, 0.0, 0.0]),
@@ -231,9 +231,10 @@ class CapfController(CompiledCalls):
             uniforms=np.zeros((0, 1)),
             jitter=np.zeros(6),
         )
-        capf_kernel(scratch, p, self.aircraft, inputs, allocate_workspace(2, 1))
-        # Called without the dispatcher's type resolution of the NamedTuples (~10 us).
-        self._kernel = entry_point(capf_kernel, scratch, p, self.aircraft, inputs, self.workspace)
+        kernel = capf_kernel_parallel if self.settings.parallel else capf_kernel
+        kernel(scratch, p, self.aircraft, inputs, allocate_workspace(2, 1))
+        # Called without the dispatcher's type resolution of the NamedTuples.
+        self._kernel = entry_point(kernel, scratch, p, self.aircraft, inputs, self.workspace)
 
     def reset(self, initial_control: np.ndarray) -> None:
         """Start a run: the temperature goes back to its initial value (the previous
@@ -270,7 +271,7 @@ class CapfController(CompiledCalls):
             self.jitter,
         )
         ws = self.workspace
-        self._kernel(self._kernel_settings, self.problem, self.aircraft, inputs, ws)
+        self._kernel(self.settings, self.problem, self.aircraft, inputs, ws)
         ue, ut = ws.control.tolist()
         # Not strict (0.3 us): the workspace's info holds NUM_INFO values by construction.
         info = dict(zip(INFO_NAMES, ws.info.tolist(), strict=False))

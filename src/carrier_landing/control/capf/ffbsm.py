@@ -1,5 +1,5 @@
-"""FFBSm's backward step (paper Eqs. 26-28) for the CAPF kernel (:mod:`.capf_kernel`,
-step 4): ``W_{t|H}^i = W_t^i sum_j W_{t+1|H}^j K(i, j) / sum_l W_t^l K(l, j)``.
+"""FFBSm's backward step (paper Eqs. 26-28) for the CAPF kernel (:mod:`.kernel`,
+the backward smoothing): ``W_{t|H}^i = W_t^i sum_j W_{t+1|H}^j K(i, j) / sum_l W_t^l K(l, j)``.
 
 :func:`ffbsm_backward_step` is what the kernel calls. With state jitter every pair
 ``(l, j)`` has a density and the full step runs (:func:`_ffbsm_step`, N^2 pairs). Without
@@ -17,10 +17,9 @@ import numpy as np
 from numba.extending import register_jitable
 
 from carrier_landing import vecmath as vm
-from carrier_landing.control.capf.stage import FASTMATH
 from carrier_landing.control.capf.types import PRIOR_INCREMENTAL
 from carrier_landing.kernel_cache import njit
-from carrier_landing.vecmath import INLINE_OPTIONS, float_bits
+from carrier_landing.vecmath import FASTMATH, INLINE_OPTIONS, float_bits
 
 
 @register_jitable(**INLINE_OPTIONS)

@@ -1,58 +1,77 @@
-"""The CAPF-NMPC kernel: one solve of Algorithm 1 as pure Numba code.
+"""One CAPF-NMPC solve: the paper's Algorithm 1, in the order it runs.
 
 The virtual estimation problem and the readings of the paper chosen here are stated in
-:mod:`carrier_landing.control.capf.controller` and ``docs/control.md`` section 2. One call of
-:func:`capf_kernel`, for ``N`` particles over the horizon ``t = k .. k+H``:
+:mod:`carrier_landing.control.capf.controller` and ``docs/control.md`` section 2. One call
+of :func:`capf_kernel` solves at control step ``k`` with ``N`` particles over the horizon
+``t = k .. k+H``; the lines of Algorithm 1 are, in this module:
 
-1. every particle starts at the measured state with the last applied control ``u_{k-1}``;
-2. *forward stage* ``t -> t+1`` (:mod:`.capf_stage`; vectorised across particles by
-   default, the same arithmetic per particle on every path): the parent's state is
-   jittered, ``x~_t = x_t + eps`` (Eq. 9); a move is drawn at ``t < H_c`` (i.i.d. around
-   trim, or ``u_{t-1} + N(0, sigma^2)``, Eqs. 30-32) and, with hard inputs, projected onto
-   the box-and-increment set (Eq. 36); after the last move the control is held;
-   ``x_{t+1} = RK4(x~_t, u_t)`` and the log-weight gains
-   ``-J_t / lambda - sum phi(g)^2 / (2 sigma_eta^2)`` (stage cost, Eqs. 33-35), the step and
-   its cost those of :func:`~carrier_landing.control.rollout.stage_transition`, the one
-   horizon step that MPPI's rollouts use too;
-3. the weights are normalised and resampled (systematic or multinomial) when the effective
-   sample size falls below ``resample_threshold * N`` (never after the last stage), except
-   where nothing random is left to draw (:func:`resampling_can_help`): after the last move
-   with no state jitter every particle's path is deterministic, so resampling would only
-   copy paths; there the log-weights are accumulated instead (exact importance sampling of
-   the drawn moves, with less variance than resampling copies);
-4. *smoothing* of the first moves: ``genealogy`` (a first move's weight is the total final
-   weight of its descendants) or ``ffbsm`` (the backward pass of Eqs. 26-28,
-   :func:`~.capf_ffbsm.ffbsm_backward_step`; without state jitter only the particles of
-   identical states enter its sums);
-5. the control is the smoothed mean of the first moves (Eq. 29) or the best one, and the
-   diagnostics into ``workspace.info`` at the indices of
-   :data:`~carrier_landing.control.capf.types.INFO` (with the control's excess over the
-   hard input limits, which the controller reports).
+* line 4, ``for t = k .. k+H``: the loop of :func:`capf_kernel` over the stages, after
+  :func:`_start_particles` put every particle at the measured state with ``u_{k-1}``;
+* line 5, sample (Eq. 30): :func:`_draw_moves` draws the move ``u_t`` at ``t < H_c``,
+  ``u_{t-1} + N(0, sigma^2)`` (``capf-improved``) or i.i.d. around trim (``capf``); after
+  the last move the control is held; the parent's state is jittered, ``x~_t = x_t + eps``
+  (Eq. 9's process noise, zero by default);
+* line 7, constrain (Eq. 36): with hard inputs the move is projected onto the
+  box-and-increment set in :func:`_draw_moves`, before the state is propagated, so that
+  every particle's state follows the control it would apply;
+* line 6, the kinetic recursion (Eq. 9): :func:`_propagate`, ``x_{t+1} = RK4(x~_t, u_t)``
+  of the one model (``aircraft/model.py``);
+* line 8, weights (Eq. 35): :func:`_weigh`, the stage cost ``J_t`` and the barrier penalty
+  ``sum phi(g)^2`` (Eqs. 33-34) at the state reached, and the log-weight
+  ``log w_p - J_t / lambda - sum phi(g)^2 / (2 sigma_eta^2)`` with the genealogy;
+* line 9, resample: :func:`_resample_stage`, systematic or multinomial when the effective
+  sample size falls below ``resample_threshold * N``, never after the last stage, and not
+  where nothing random is left to draw (:func:`resampling_can_help`: after the last move
+  without jitter every path is deterministic, and the weights are accumulated instead,
+  exact importance sampling of the drawn moves);
+* backward smoothing: :func:`_smooth_first_moves`, by genealogy (a first move's weight is
+  the total final weight of its descendants) or FFBSm (Eqs. 26-28, :mod:`.ffbsm`);
+* line 12, the estimate (Eq. 29, the paper's Eq. 20 in the NMPC's terms):
+  :func:`_write_control`, the smoothed mean of the first moves or the best one;
+  :func:`_write_diagnostics` writes the solve's diagnostics (:data:`.types.INFO`).
 
 If every particle's weight is zero or non-finite the kernel returns the last control and
-sets ``fallback``. Everything the kernel touches is passed in (:mod:`.capf_types`): the
-``CapfSettings``, the ``CapfInputs`` of the solve and the preallocated ``CapfWorkspace``;
-it allocates nothing but the sorted uniforms of multinomial resampling.
+sets ``fallback``. Everything it touches is passed in (:mod:`.types`): the settings, the
+inputs of the solve and the preallocated workspace; it allocates nothing but the sorted
+uniforms of multinomial resampling.
 
-Speed (``docs/performance.md``): compiled with :data:`~.capf_stage.FASTMATH` (LLVM
-fast-math without ``nnan`` / ``ninf``, so the ``isfinite`` checks still hold); the forward
-stage runs as SIMD loops over the particles with :mod:`carrier_landing.vecmath`'s maths.
+How the stage runs: lines 5-8 work on ``workspace.lanes``, one row per quantity (the state,
+the move, the parent's move, the cost, the penalty) and one column per particle, in passes
+that LLVM compiles to SIMD code (four particles an instruction with AVX2). The model's and
+the barrier's maths is :mod:`carrier_landing.vecmath`'s branch-free functions (the pip
+build of Numba calls the C library for ``exp``, ``sin``, ``cos`` and ``atan2``, which stops
+the vectoriser). The step's cost and penalty are those of
+:func:`~carrier_landing.control.rollout.stage_cost_penalty`, the horizon step MPPI's rollouts
+use too, summed pass by pass (:mod:`.lanes`). With ``settings.parallel`` the same stage
+runs in chunks of particles on all cores (:func:`_stage_in_chunks`, in
+:func:`capf_kernel_parallel`: the same body, :func:`_algorithm_1`, with the other stage).
+The kernels are compiled with :data:`~carrier_landing.vecmath.FASTMATH` (no ``nnan`` /
+``ninf``, so the ``isfinite`` checks hold).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import prange
 from numba.extending import register_jitable
 
+from carrier_landing.aircraft.integrate import rk4_tuple
 from carrier_landing.control.capf.ffbsm import ffbsm_backward_step
-from carrier_landing.control.capf.forward import forward_stage
-from carrier_landing.control.capf.stage import FASTMATH, StageScales
+from carrier_landing.control.capf.lanes import (
+    CONTROL,
+    COST,
+    PENALTY,
+    PREVIOUS,
+    cost_and_penalty,
+    whole_lane_blocks,
+)
 from carrier_landing.control.capf.types import (
     INFO,
     OUTPUT_MEAN,
+    PRIOR_INCREMENTAL,
     RESAMPLING_SYSTEMATIC,
     SMOOTHER_GENEALOGY,
-    plain_settings,
+    StageScales,
 )
 from carrier_landing.control.problem import control_violation, project_control, state_margins
 from carrier_landing.control.sampling import INPUTS_HARD
@@ -63,56 +82,48 @@ from carrier_landing.smc import (
     normalize_log_weights,
     systematic_resample,
 )
-from carrier_landing.vecmath import INLINE_OPTIONS
+from carrier_landing.vecmath import FASTMATH, INLINE_OPTIONS
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def capf_kernel(settings, problem, aircraft, inputs, workspace):
-    """One CAPF solve (module docstring): the control into ``workspace.control``, the
-    diagnostics into ``workspace.info``.
+def _algorithm_1(stage):
+    """The solve with the forward stage ``stage`` (the serial :func:`forward_stage` over
+    every particle, or :func:`_stage_in_chunks`): one body for both compiled kernels."""
 
-    Args:
-        settings: :class:`~carrier_landing.control.capf.types.CapfSettings`.
-        problem: the shared :class:`~carrier_landing.control.problem.ProblemParams`.
-        aircraft: the controller's aircraft model parameters.
-        inputs: :class:`~carrier_landing.control.capf.types.CapfInputs` of this solve.
-        workspace: :class:`~carrier_landing.control.capf.types.CapfWorkspace` sized for
-            ``settings``.
-    """
-    # Only the forward stage takes the variant's class (capf_forward); the rest is
-    # compiled for plain CapfSettings, the same for every variant.
-    s, ws = plain_settings(settings), workspace
-    n = s.num_particles
-    use_jitter = False
-    for d in range(6):
-        if inputs.jitter[d] > 0.0:
-            use_jitter = True
-    scales = StageScales(
-        1.0 / inputs.temperature, 0.5 / (s.barrier_sigma * s.barrier_sigma), use_jitter
-    )
-    _start_particles(s, inputs, ws)
-    ess_min = float(n)
-    num_resamples = 0
-    for t in range(s.horizon):
-        forward_stage(settings, problem, aircraft, inputs, ws, t, scales)
-        log_norm = normalize_log_weights(ws.new_log_weights, ws.scratch)
-        if log_norm == -np.inf:
-            # Every particle infeasible or non-finite: keep the previous control.
-            ws.control[0] = inputs.last_control[0]
-            ws.control[1] = inputs.last_control[1]
-            ws.info[:] = 0.0
-            ws.info[INFO.temperature] = inputs.temperature
-            ws.info[INFO.fallback] = 1.0
-            ws.info[INFO.hard_violation] = _violation(problem, inputs, ws)
-            return
-        ess = effective_sample_size(ws.scratch)
-        if ess < ess_min:
-            ess_min = ess
-        if _resample_stage(s, inputs, ws, t, log_norm, ess, use_jitter):
-            num_resamples += 1
-    _smooth_first_moves(s, problem, ws, use_jitter, inputs.jitter)
-    _write_control(s, problem, inputs, ws)
-    _write_diagnostics(s, problem, inputs, ws, ess_min, num_resamples)
+    def solve(settings, problem, aircraft, inputs, workspace):
+        s, ws = settings, workspace
+        n = s.num_particles
+        use_jitter = False
+        for d in range(6):
+            if inputs.jitter[d] > 0.0:
+                use_jitter = True
+        scales = StageScales(
+            1.0 / inputs.temperature, 0.5 / (s.barrier_sigma * s.barrier_sigma), use_jitter
+        )
+        _start_particles(s, inputs, ws)
+        ess_min = float(n)
+        num_resamples = 0
+        for t in range(s.horizon):  # Algorithm 1, line 4
+            stage(s, problem, aircraft, inputs, ws, t, scales)
+            log_norm = normalize_log_weights(ws.new_log_weights, ws.scratch)
+            if log_norm == -np.inf:
+                # Every particle infeasible or non-finite: keep the previous control.
+                ws.control[0] = inputs.last_control[0]
+                ws.control[1] = inputs.last_control[1]
+                ws.info[:] = 0.0
+                ws.info[INFO.temperature] = inputs.temperature
+                ws.info[INFO.fallback] = 1.0
+                ws.info[INFO.hard_violation] = _violation(problem, inputs, ws)
+                return
+            ess = effective_sample_size(ws.scratch)
+            if ess < ess_min:
+                ess_min = ess
+            if _resample_stage(s, inputs, ws, t, log_norm, ess, use_jitter):  # line 9
+                num_resamples += 1
+        _smooth_first_moves(s, problem, ws, use_jitter, inputs.jitter)  # backward smoothing
+        _write_control(s, problem, inputs, ws)  # line 12
+        _write_diagnostics(s, problem, inputs, ws, ess_min, num_resamples)
+
+    return solve
 
 
 @register_jitable(**INLINE_OPTIONS)
@@ -129,6 +140,167 @@ def _start_particles(s, inputs, ws):
         costs[0, j] = 0.0
         resampled[0, j] = 0
         lw[j] = 0.0
+
+
+@register_jitable(**INLINE_OPTIONS)
+def forward_stage(s, problem, aircraft, inputs, ws, t, scales, start, stop):
+    """Lines 5-8 of Algorithm 1 for particles ``start .. stop-1``: each particle moved from
+    horizon step ``t`` to ``t + 1`` and weighted."""
+    _draw_moves(s, problem, inputs, ws, t, scales.use_jitter, start, stop)  # lines 5, 7
+    # Whole SIMD blocks: the columns past ``stop`` (up to a whole block, within the padded
+    # width) copy column ``start`` and are computed and ignored, so that no particle goes
+    # through the scalar remainder of a vector loop.
+    lanes = ws.lanes
+    padded = min(lanes.shape[1], start + whole_lane_blocks(stop - start))
+    for j in range(stop, padded):
+        for r in range(PENALTY + 1):
+            lanes[r, j] = lanes[r, start]
+    _propagate(s, problem, aircraft, inputs, lanes, start, padded)  # line 6
+    _weigh(s, problem, aircraft, inputs, ws, t, scales, start, stop, padded)  # line 8
+
+
+@register_jitable(**INLINE_OPTIONS)
+def _draw_moves(s, problem, inputs, ws, t, use_jitter, start, stop):
+    """Lines 5 and 7: each particle's parent (after resampling) and its jittered state into
+    ``ws.jittered_states[t + 1, j]``, its move ``u_t`` (drawn and, with hard inputs,
+    projected onto the box-and-increment set; or held after the last move) into
+    ``ws.raw_controls`` / ``ws.controls``, and the state, move and parent's move into the
+    lanes' rows."""
+    X, XT, UC, UR = ws.states, ws.jittered_states, ws.controls, ws.raw_controls
+    resampled, lanes = ws.resampled, ws.lanes
+    jitter, noise_x, noise_u = inputs.jitter, inputs.noise_x, inputs.noise_u
+    move = t < s.control_horizon
+    for j in range(start, stop):
+        p = resampled[t, j]
+        pu_e = UC[t, p, 0]
+        pu_t = UC[t, p, 1]
+        for d in range(6):
+            x = X[t, p, d]
+            XT[t + 1, j, d] = x + jitter[d] * noise_x[t, j, d] if use_jitter else x
+        if move:
+            if s.prior == PRIOR_INCREMENTAL:  # Eq. 30: a random walk from the parent's move
+                ue = pu_e + s.sampling_std_e * noise_u[t, j, 0]
+                ut = pu_t + s.sampling_std_t * noise_u[t, j, 1]
+            else:  # the traditional prior, i.i.d. around trim
+                ue = s.prior_mean_e + s.sampling_std_e * noise_u[t, j, 0]
+                ut = s.prior_mean_t + s.sampling_std_t * noise_u[t, j, 1]
+            UR[t + 1, j, 0] = ue
+            UR[t + 1, j, 1] = ut
+            if s.input_constraints == INPUTS_HARD:  # Eq. 36
+                ue, ut = project_control(ue, ut, pu_e, pu_t, problem)
+        else:
+            ue = pu_e
+            ut = pu_t
+            UR[t + 1, j, 0] = ue
+            UR[t + 1, j, 1] = ut
+        UC[t + 1, j, 0] = ue
+        UC[t + 1, j, 1] = ut
+        for d in range(6):
+            lanes[d, j] = XT[t + 1, j, d]
+        lanes[CONTROL, j] = ue
+        lanes[CONTROL + 1, j] = ut
+        lanes[PREVIOUS, j] = pu_e
+        lanes[PREVIOUS + 1, j] = pu_t
+
+
+@register_jitable
+def _propagate(s, problem, aircraft, inputs, lanes, start, stop):
+    """Line 6 (Eq. 9): ``x_{t+1} = RK4(x~_t, u_t)`` with the control and the wind held, in
+    ``s.substeps`` substeps, for the lanes' columns ``start .. stop-1`` in place (a SIMD
+    loop per substep)."""
+    h = problem.dt / s.substeps
+    wind_x, wind_h = inputs.wind_x, inputs.wind_h
+    for _ in range(s.substeps):
+        for i in range(stop - start):
+            j = np.uint64(start + i)  # unsigned: no negative-index wraparound (it stops SIMD)
+            state = (lanes[0, j], lanes[1, j], lanes[2, j], lanes[3, j], lanes[4, j], lanes[5, j])
+            control = (lanes[CONTROL, j], lanes[CONTROL + 1, j])
+            nxt = rk4_tuple(state, control, wind_x, wind_h, aircraft, h, 1)
+            # Written out: with a loop over d the vectorised body is bypassed at run time.
+            lanes[0, j] = nxt[0]
+            lanes[1, j] = nxt[1]
+            lanes[2, j] = nxt[2]
+            lanes[3, j] = nxt[3]
+            lanes[4, j] = nxt[4]
+            lanes[5, j] = nxt[5]
+
+
+@register_jitable(**INLINE_OPTIONS)
+def _weigh(s, problem, aircraft, inputs, ws, t, scales, start, stop, padded):
+    """Line 8 (Eqs. 33-35): the stage cost and the barrier penalty at the state reached
+    (:func:`.lanes.cost_and_penalty`), then for each particle its state, path cost,
+    genealogy and the stage's log-weight
+    ``log w_p - J_t / lambda - sum phi(g)^2 / (2 sigma_eta^2)``."""
+    lanes = ws.lanes
+    deck = inputs.deck_prediction[t + 1]  # the deck predicted for the step reached
+    cost_and_penalty(s, problem, aircraft, lanes, start, padded, deck, inputs.wind_x,
+                     inputs.wind_h)  # fmt: skip
+    X, costs, parents, roots = ws.states, ws.path_costs, ws.parents, ws.roots
+    resampled, lw, lw_new = ws.resampled, ws.log_weights, ws.new_log_weights
+    inv_temperature, inv_two_sigma2 = scales.inv_temperature, scales.inv_two_sigma2
+    for j in range(start, stop):
+        p = resampled[t, j]
+        for d in range(6):
+            X[t + 1, j, d] = lanes[d, j]
+        cost = lanes[COST, j]
+        costs[t + 1, j] = costs[t, p] + cost
+        parents[t + 1, j] = p
+        roots[t + 1, j] = j if t == 0 else roots[t, p]
+        lw_new[j] = lw[p] - cost * inv_temperature - lanes[PENALTY, j] * inv_two_sigma2
+
+
+# Particles per task of the parallel stage: few tasks, whole SIMD blocks.
+CHUNK = 64
+
+# The stage compiled as a function of its own, for the parallel chunks.
+_forward_stage_call = njit(error_model="numpy", fastmath=FASTMATH)(forward_stage)
+
+
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)
+def _stage_in_chunks(s, problem, aircraft, inputs, ws, t, scales):
+    """:func:`forward_stage` in chunks of :data:`CHUNK` particles on all cores (the same
+    arithmetic per particle; the serial stage is compiled into the kernel, so the two may
+    fuse a multiply-add differently: round-off apart, not always bit for bit)."""
+    n = s.num_particles
+    for c in prange((n + CHUNK - 1) // CHUNK):
+        start = c * CHUNK
+        stop = min(n, start + CHUNK)
+        _forward_stage_call(s, problem, aircraft, inputs, ws, t, scales, start, stop)
+
+
+@register_jitable(**INLINE_OPTIONS)
+def _stage_serial(s, problem, aircraft, inputs, ws, t, scales):
+    """:func:`forward_stage` over every particle, on one core."""
+    forward_stage(s, problem, aircraft, inputs, ws, t, scales, 0, s.num_particles)
+
+
+def _compiled(solve, name: str, doc: str):
+    solve.__name__ = solve.__qualname__ = name  # Numba's cache keys on the name
+    solve.__doc__ = doc
+    return njit(cache=True, error_model="numpy", fastmath=FASTMATH)(solve)
+
+
+capf_kernel = _compiled(
+    _algorithm_1(_stage_serial),
+    "capf_kernel",
+    """One CAPF solve (module docstring), the particles on one core: the control into
+    ``workspace.control``, the diagnostics into ``workspace.info``.
+
+    Args:
+        settings: :class:`~carrier_landing.control.capf.types.CapfSettings`.
+        problem: the shared :class:`~carrier_landing.control.problem.ProblemParams`.
+        aircraft: the controller's aircraft model parameters.
+        inputs: :class:`~carrier_landing.control.capf.types.CapfInputs` of this solve.
+        workspace: :class:`~carrier_landing.control.capf.types.CapfWorkspace` sized for
+            ``settings``.
+    """,
+)
+capf_kernel_parallel = _compiled(
+    _algorithm_1(_stage_in_chunks),
+    "capf_kernel_parallel",
+    """:func:`capf_kernel` with the forward stage in chunks of particles on all cores (the
+    controller's choice where ``settings.parallel``).""",
+)
 
 
 @register_jitable
@@ -160,8 +332,8 @@ def resampling_stages(settings, use_jitter: bool) -> int:
 
 @register_jitable(**INLINE_OPTIONS)
 def _resample_stage(s, inputs, ws, t, log_norm, ess, use_jitter):
-    """Store the normalised weights of stage ``t + 1`` and resample if the ESS is low and
-    resampling can help (:func:`resampling_can_help`). Returns whether it resampled."""
+    """Line 9: store the normalised weights of stage ``t + 1`` and resample if the ESS is
+    low and resampling can help (:func:`resampling_can_help`). Returns whether it did."""
     n = s.num_particles
     weights, resampled, lw, lw_new = ws.weights, ws.resampled, ws.log_weights, ws.new_log_weights
     normalised, idx = ws.scratch, ws.indices
@@ -184,8 +356,8 @@ def _resample_stage(s, inputs, ws, t, log_norm, ess, use_jitter):
 
 @register_jitable(**INLINE_OPTIONS)
 def _smooth_first_moves(s, problem, ws, use_jitter, jitter):
-    """Smoothed weights of the first moves (the particle set at ``t = 1``) into
-    ``ws.smoothed``: by genealogy, or by the FFBSm backward pass."""
+    """Backward smoothing: the smoothed weights of the first moves (the particle set at
+    ``t = 1``) into ``ws.smoothed``, by genealogy or by the FFBSm backward pass."""
     n, horizon = s.num_particles, s.horizon
     sw, sw_next, roots, weights = ws.smoothed, ws.smoothed_next, ws.roots, ws.weights
     if s.smoother == SMOOTHER_GENEALOGY:
@@ -204,7 +376,7 @@ def _smooth_first_moves(s, problem, ws, use_jitter, jitter):
 
 @register_jitable(**INLINE_OPTIONS)
 def _write_control(s, problem, inputs, ws):
-    """The smoothed mean of the first moves (Eq. 29) or the best one."""
+    """Line 12: the smoothed mean of the first moves (Eq. 29) or the best one."""
     n, sw, first = s.num_particles, ws.smoothed, ws.controls[1]
     if s.output == OUTPUT_MEAN:
         ue = 0.0
@@ -230,7 +402,7 @@ def _write_control(s, problem, inputs, ws):
 
 @register_jitable(**INLINE_OPTIONS)
 def _write_diagnostics(s, problem, inputs, ws, ess_min, num_resamples):
-    """The diagnostics (``capf_types.InfoIndex``) of a solve that did not fall back."""
+    """The diagnostics (:class:`.types.InfoIndex`) of a solve that did not fall back."""
     n, horizon = s.num_particles, s.horizon
     sw, weights, costs = ws.smoothed, ws.weights, ws.path_costs
     distinct = 0

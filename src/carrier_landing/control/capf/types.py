@@ -3,9 +3,7 @@
 :func:`carrier_landing.control.capf.kernel.capf_kernel` takes its settings, the inputs of a
 solve and its workspace as the NamedTuples below (Numba passes NamedTuples of scalars and
 arrays to compiled code) and writes its diagnostics into ``workspace.info`` at the indices
-of :data:`INFO`. The kernels compile the mode constants and :data:`INFO` in as constants:
-Numba's cache notices edits to a kernel's own file only, so after editing this one clear the
-cache (``docs/performance.md``).
+of :data:`INFO`. The kernels compile the mode constants and :data:`INFO` in as constants.
 """
 
 from __future__ import annotations
@@ -13,12 +11,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba.core import config
-from numba.core.codegen import get_host_cpu_features as numba_host_features
-from numba.extending import register_jitable
 
-from carrier_landing.control.problem import STATE_MARGIN_NAMES
-from carrier_landing.vecmath import INLINE_OPTIONS
+from carrier_landing.control.capf.lanes import LANE_ROWS, whole_lane_blocks
 
 # Modes of the kernel (the integer fields of CapfSettings).
 SMOOTHER_GENEALOGY = 0
@@ -29,37 +23,6 @@ OUTPUT_MEAN = 0
 OUTPUT_BEST = 1
 PRIOR_TRIM = 0  # i.i.d. Gaussian moves around trim (the traditional CAPF)
 PRIOR_INCREMENTAL = 1  # random walk from the parent's move (Eqs. 30-32)
-
-
-def target_features() -> str:
-    """The CPU features Numba compiles for, as it reads them (and keys its cache on):
-    ``NUMBA_CPU_FEATURES`` if set, else the host's (with ``NUMBA_ENABLE_AVX=0`` clearing
-    every AVX feature), as LLVM's ``+name,-name,...`` string."""
-    if config.CPU_FEATURES is not None:
-        return config.CPU_FEATURES
-    return numba_host_features()
-
-
-def simd_doubles(features: str) -> int:
-    """Doubles per SIMD register for a feature string: 8 with ``+avx512f``, else 4 (AVX2;
-    on a CPU with narrower vectors, whole blocks of 4 cost nothing but the padding)."""
-    return 8 if "+avx512f" in features.split(",") else 4
-
-
-# Columns of the vectorised stage's ``lanes`` come in blocks of this many, the SIMD width:
-# on an AVX2 CPU, blocks of 8 (N = 50 in 56 columns instead of 52, 7 % more work in every
-# pass) made the step ~3-4 % slower (docs/performance.md).
-LANE_BLOCK = simd_doubles(target_features())
-# Pairs of opposite state margins (u, w, alpha, theta, q: an upper and a lower limit each)
-# and the rows of the vectorised stage's ``lanes``: 12 for the stage, one per pair.
-NUM_MARGIN_PAIRS = len(STATE_MARGIN_NAMES) // 2
-LANE_ROWS = 12 + NUM_MARGIN_PAIRS
-
-
-@register_jitable
-def whole_lane_blocks(count):
-    """``count`` rounded up to whole :data:`LANE_BLOCK` blocks."""
-    return -(-count // LANE_BLOCK) * LANE_BLOCK
 
 
 # The names the configuration uses for the string-valued modes.
@@ -113,9 +76,7 @@ class CapfSettings(NamedTuple):
     ``OUTPUT_*``); ``parallel`` propagates the particles on all cores;
     ``held_importance_sampling`` skips the resampling that cannot help (no state jitter,
     after the last move, threshold below 1: the weights are accumulated instead, see
-    :func:`carrier_landing.control.capf.kernel.resampling_can_help`); ``vectorised``
-    runs the serial forward stage as SIMD passes over the particles (the same arithmetic
-    per particle; ``False`` runs the particle-by-particle loop); ``paired_state_barrier``
+    :func:`carrier_landing.control.capf.kernel.resampling_can_help`); ``paired_state_barrier``
     takes the state margins' barrier from the larger margin of each pair, set only where
     that is exact (:func:`~carrier_landing.control.rollout.paired_state_barrier_exact`).
     """
@@ -139,62 +100,15 @@ class CapfSettings(NamedTuple):
     barrier_sigma: float
     parallel: bool = False
     held_importance_sampling: bool = True
-    vectorised: bool = True
     paired_state_barrier: bool = False
 
 
-# The forward stage's variants (capf_forward.forward_stage), (parallel, vectorised) each: the
-# kernel is compiled for the class of its settings, so settings of one of these classes
-# build only that variant's code into it.
-class CapfSettingsSerialVector(CapfSettings):
-    """:class:`CapfSettings` of the serial vectorised forward stage (the default)."""
+class StageScales(NamedTuple):
+    """Constants of one solve shared by every particle's stage."""
 
-    __slots__ = ()
-
-
-class CapfSettingsParallelVector(CapfSettings):
-    """:class:`CapfSettings` of the vectorised forward stage in chunks on all cores."""
-
-    __slots__ = ()
-
-
-class CapfSettingsSerialParticles(CapfSettings):
-    """:class:`CapfSettings` of the particle-by-particle forward stage on one core."""
-
-    __slots__ = ()
-
-
-class CapfSettingsParallelParticles(CapfSettings):
-    """:class:`CapfSettings` of the particle-by-particle forward stage on all cores."""
-
-    __slots__ = ()
-
-
-STAGE_VARIANT_OF = {
-    CapfSettingsSerialVector: (False, True),
-    CapfSettingsParallelVector: (True, True),
-    CapfSettingsSerialParticles: (False, False),
-    CapfSettingsParallelParticles: (True, False),
-}
-_VARIANT_CLASS = {flags: cls for cls, flags in STAGE_VARIANT_OF.items()}
-
-
-def kernel_settings(settings: CapfSettings) -> CapfSettings:
-    """The same settings as an instance of the class of their forward-stage variant
-    (``parallel``, ``vectorised``). The kernel compiled for plain :class:`CapfSettings`
-    holds all four variants' code, chosen at run time; compiled for one of these classes,
-    only its own (a default landing's first run on an empty cache: 72.3 s against
-    106.7 s, ``benchmarks/bench_first_compile.py``)."""
-    flags = (bool(settings.parallel), bool(settings.vectorised))
-    return _VARIANT_CLASS[flags]._make(settings)
-
-
-@register_jitable(**INLINE_OPTIONS)
-def plain_settings(settings):
-    """The same settings as plain :class:`CapfSettings`, in compiled code: what the
-    kernel hands every helper but the forward stage's choice of variant, so that the
-    helpers are compiled once for all four variants."""
-    return CapfSettings(*settings)
+    inv_temperature: float
+    inv_two_sigma2: float
+    use_jitter: bool
 
 
 class CapfInputs(NamedTuple):
@@ -258,9 +172,8 @@ class CapfWorkspace(NamedTuple):
         buckets: the hash table that finds the classes, a power of two ``>= 2N`` int.
         info: the diagnostics, ``(len(INFO_NAMES),)`` (:data:`INFO`).
         control: the control of the solve, ``(2,)``.
-        lanes: the stage being built in the vectorised forward stage, one row per
-            quantity and one column per particle, ``(LANE_ROWS, N)`` padded to whole
-            :data:`LANE_BLOCK` blocks.
+        lanes: the stage being built, one row per quantity and one column per particle,
+            ``(LANE_ROWS, N)`` padded to whole blocks (:mod:`.lanes`).
     """
 
     states: np.ndarray

@@ -1,5 +1,5 @@
-"""The vectorised stage's cost pass (``capf_stage._cost_lanes``): the stage cost, and the
-barrier penalty summed term by term, a pair's term left out only where it vanishes for
+"""The CAPF stage's cost pass over the lanes (``capf.lanes.cost_and_penalty``): the stage cost and
+the barrier penalty summed term by term, a pair's term left out only where it vanishes for
 every particle of the pass.
 
 The expected penalty is Eq. 33 summed over every state margin (and the input margins
@@ -15,10 +15,10 @@ import pytest
 from numba import njit
 
 from capf_oracles import PRESET, PROBLEM, WIND, barrier_square, make_controller, start_state
-from carrier_landing.control.capf.stage import FASTMATH, _cost_lanes
-from carrier_landing.control.capf.types import LANE_ROWS
+from carrier_landing.control.capf.lanes import LANE_ROWS, cost_and_penalty
 from carrier_landing.control.problem import input_margins, state_margins
-from carrier_landing.control.rollout import stage_cost_penalty
+from carrier_landing.control.rollout import barrier_sum, stage_cost_penalty
+from carrier_landing.vecmath import FASTMATH
 
 ALPHA, BETA = 14.0, 10.0  # alpha > beta: either taken for the other in a pass shows
 N = 16
@@ -27,7 +27,7 @@ CUT_OFF_SLACK = 18 * 1.2e-9
 
 @njit(fastmath=FASTMATH, error_model="numpy")
 def _compiled_pass(settings, problem, aircraft, lanes, start, stop, wind_x, wind_h):
-    _cost_lanes(settings, problem, aircraft, lanes, start, stop, 0.0, wind_x, wind_h)
+    cost_and_penalty(settings, problem, aircraft, lanes, start, stop, 0.0, wind_x, wind_h)
 
 
 def _cost_pass(settings, lanes, n, wind_x, wind_h, problem=PROBLEM, start=0):
@@ -204,3 +204,28 @@ def test_the_soft_load_limit_enters_the_cost():
     extra = lanes[10] - plain[10]
     assert extra[3] > 1.0 and extra[8] > 1.0
     assert np.all(extra[[0, 1, 2, 4, 5]] == 0.0)
+
+
+@njit(error_model="numpy")
+def _barrier_sums(margins10, margins12, alpha, beta):
+    return (
+        barrier_sum((margins10[0],), alpha, beta),
+        barrier_sum((margins10[0], margins10[1], margins10[2], margins10[3], margins10[4],
+                     margins10[5], margins10[6], margins10[7], margins10[8], margins10[9]),
+                    alpha, beta),
+        barrier_sum((margins12[0], margins12[1], margins12[2], margins12[3], margins12[4],
+                     margins12[5], margins12[6], margins12[7], margins12[8], margins12[9],
+                     margins12[10], margins12[11]), alpha, beta),
+    )  # fmt: skip
+
+
+def test_barrier_sum_adds_every_margin():
+    """The sum against Eq. 33 summed term by term (``capf_oracles``), for tuples
+    of 1, 10 and 12 margins: margins where beta g >= -7 (no shortcut) and far below."""
+    rng = np.random.default_rng(5)
+    m10, m12 = rng.uniform(-0.7, 0.5, 10), rng.uniform(-0.7, 0.5, 12)
+    m12[[3, 8]] = -5.0  # phi^2 ~ 1e-45: the shortcut's zero is exact to the test
+    alpha, beta = 10.0, 10.0
+    got = _barrier_sums(m10, m12, alpha, beta)
+    expected = [sum(barrier_square(g, alpha, beta) for g in m) for m in (m10[:1], m10, m12)]
+    np.testing.assert_allclose(got, expected, rtol=1e-13)

@@ -1,0 +1,102 @@
+"""Paired equivalence check of two source trees: do they fly the same landings within
+Monte Carlo error?
+
+A change that moves results by round-off or by new random draws is accepted when, over the
+same seeds (common random numbers: run ``i`` meets the same sea and gusts in both trees),
+every paired 95 % t interval of ``new - old`` contains 0, for the landing error and the
+RMSE of each scenario and wind, and the statuses agree run by run. Then the golden landings
+are re-pinned (``tools/pin_summaries.py``).
+
+Run (each tree imported through ``PYTHONPATH``, in its own process)::
+
+    .venv/bin/python tools/equivalence.py fly OLD_TREE/src old.json [--seeds 20]
+    .venv/bin/python tools/equivalence.py fly src new.json
+    .venv/bin/python tools/equivalence.py compare old.json new.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+from scipy import stats
+
+SCENARIOS = ("paper", "realistic")
+WINDS = ("light", "moderate", "severe")
+CONTROLLER = "capf-improved"
+METRICS = ("landing_error_m", "rmse_m")
+
+
+def _fly_here(seeds: int) -> list[dict]:
+    from carrier_landing.campaign.runner import run_one
+    from carrier_landing.config import named_scenario
+
+    rows = []
+    for scenario in SCENARIOS:
+        data = named_scenario(scenario).model_dump(mode="json")
+        for wind in WINDS:
+            for run in range(seeds):
+                row = run_one(data, CONTROLLER, wind, run, 2024)
+                rows.append({k: row.get(k) for k in ("scenario", "wind", "run", "status", *METRICS)})
+    return rows
+
+
+def fly(source: str, out: str, seeds: int) -> None:
+    """Fly the runs with the package found in ``source`` (a child process)."""
+    env = {**os.environ, "PYTHONPATH": os.path.abspath(source)}
+    code = f"import json, sys; sys.path.insert(0, {os.path.dirname(__file__)!r}); " \
+           f"import equivalence; json.dump(equivalence._fly_here({seeds}), open({out!r}, 'w'))"  # fmt: skip
+    subprocess.run([sys.executable, "-c", code], env=env, check=True)
+
+
+def compare(old_path: str, new_path: str) -> bool:
+    """Print the paired intervals; True where every one contains 0 and statuses agree."""
+    old = {(r["scenario"], r["wind"], r["run"]): r for r in json.load(open(old_path))}
+    new = {(r["scenario"], r["wind"], r["run"]): r for r in json.load(open(new_path))}
+    ok = True
+    print("| scenario | wind | metric | old mean | new mean | paired 95 % interval of new - old |")
+    print("|---|---|---|---|---|---|")
+    for scenario in SCENARIOS:
+        for wind in WINDS:
+            keys = sorted(k for k in old if k[:2] == (scenario, wind) and k in new)
+            same = [old[k]["status"] == new[k]["status"] for k in keys]
+            ok &= all(same)
+            both = [k for k in keys if old[k]["status"] == new[k]["status"] == "landed"]
+            for metric in METRICS:
+                a = np.array([old[k][metric] for k in both], dtype=float)
+                b = np.array([new[k][metric] for k in both], dtype=float)
+                d = b - a
+                half = stats.t.ppf(0.975, d.size - 1) * d.std(ddof=1) / np.sqrt(d.size)
+                lo, hi = d.mean() - half, d.mean() + half
+                ok &= bool(lo <= 0.0 <= hi) or bool(np.all(d == 0.0))
+                print(f"| {scenario} | {wind} | {metric} | {a.mean():.4f} | {b.mean():.4f} | "
+                      f"{lo:+.4f} .. {hi:+.4f} |")  # fmt: skip
+            print(f"<!-- {scenario}/{wind}: {sum(same)}/{len(keys)} statuses agree, "
+                  f"{len(both)} landed in both -->")  # fmt: skip
+    print("equivalent" if ok else "NOT equivalent")
+    return ok
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    f = sub.add_parser("fly")
+    f.add_argument("source")
+    f.add_argument("out")
+    f.add_argument("--seeds", type=int, default=20)
+    c = sub.add_parser("compare")
+    c.add_argument("old")
+    c.add_argument("new")
+    args = parser.parse_args()
+    if args.command == "fly":
+        fly(args.source, args.out, args.seeds)
+    else:
+        sys.exit(0 if compare(args.old, args.new) else 1)
+
+
+if __name__ == "__main__":
+    main()
