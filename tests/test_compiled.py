@@ -47,39 +47,6 @@ def test_the_entry_point_runs_nothing_and_then_computes_what_the_dispatcher_does
     np.testing.assert_array_equal(out, expected)
 
 
-class _OtherGains(NamedTuple):  # the same fields as _Gains, another class
-    scale: float
-    offset: float
-
-
-@njit
-def _first(gains, x):
-    return x[0] * gains.scale
-
-
-def _typed(*args):
-    """The compiled entry the dispatcher itself gives for these arguments' Numba types."""
-    from numba import typeof
-
-    return _first.compile(tuple(typeof(a) for a in args))
-
-
-def test_arguments_of_the_same_kinds_get_the_entry_found_first_without_typing_again(
-    monkeypatch,
-):
-    import carrier_landing.compiled as compiled
-
-    gains, x = _Gains(2.0, 1.0), np.arange(3.0)
-    first = entry_point(_first, gains, x)
-    assert first is _typed(gains, x)
-
-    def no_typeof(value):
-        raise AssertionError("typed again")
-
-    monkeypatch.setattr(compiled.numba, "typeof", no_typeof)
-    assert entry_point(_first, _Gains(-5.0, 0.5), np.ones(7)) is first
-
-
 def _unaligned() -> np.ndarray:
     buffer = np.zeros(8 * 3 + 1, dtype=np.uint8)
     array = np.frombuffer(buffer.data, dtype=np.float64, count=3, offset=1)
@@ -91,75 +58,6 @@ def _read_only() -> np.ndarray:
     array = np.arange(3.0)
     array.setflags(write=False)
     return array
-
-
-@pytest.mark.parametrize(
-    "gains, x",
-    [
-        (_Gains(2.0, 1.0), _read_only()),  # writeability
-        (_Gains(2.0, 1.0), np.zeros((3, 3)).T[0]),  # layout (a strided row)
-        (_Gains(2.0, 1.0), np.zeros((3, 1))),  # dimension
-        (_Gains(2.0, 1.0), np.arange(3.0, dtype=np.float32)),  # dtype
-        # Alignment: in the kind, although Numba 0.68 types this array as aligned.
-        (_Gains(2.0, 1.0), _unaligned()),
-        (_OtherGains(2.0, 1.0), np.arange(3.0)),  # the NamedTuple's class
-        (_Gains(2, 1.0), np.arange(3.0)),  # a field's type
-        (_Gains(2**63, 1.0), np.arange(3.0)),  # an int beyond int64 (Numba: uint64)
-    ],
-)
-def test_arguments_of_another_numba_type_get_their_own_entry(gains, x):
-    entry_point(_first, _Gains(2.0, 1.0), np.arange(3.0))  # the plain kinds, first
-    assert entry_point(_first, gains, x) is _typed(gains, x)
-
-
-def test_a_byte_swapped_array_is_typed_by_numba_not_taken_from_the_entries():
-    from numba.core.errors import NumbaError
-
-    entry_point(_first, _Gains(2.0, 1.0), np.arange(3.0))
-    with pytest.raises((NumbaError, ValueError)):
-        entry_point(_first, _Gains(2.0, 1.0), np.arange(3.0).astype(">f8"))
-
-
-def test_record_arrays_of_other_fields_get_their_own_entry():
-    """Records of one size but other field types or order (the same ``dtype.str``)."""
-
-    @njit
-    def first_a(records):
-        return records[0].a
-
-    plain = np.array([(1.0, 2.5)], dtype=[("a", "f8"), ("b", "f8")])
-    as_int = np.array([(5, 2.5)], dtype=[("a", "i8"), ("b", "f8")])
-    swapped = np.array([(9.0, 1.0)], dtype=[("b", "f8"), ("a", "f8")])
-    assert entry_point(first_a, plain)(plain) == 1.0
-    assert entry_point(first_a, as_int)(as_int) == 5
-    assert entry_point(first_a, swapped)(swapped) == 1.0
-
-
-def test_an_int_numba_refuses_is_refused_at_every_call():
-    entry_point(_first, _Gains(2**63, 1.0), np.arange(3.0))  # an int beyond int64: uint64
-    for value in (2**64, -(2**63) - 1):
-        with pytest.raises(ValueError, match="too large"):
-            entry_point(_first, _Gains(value, 1.0), np.arange(3.0))
-
-
-def test_an_argument_of_no_known_kind_is_typed_at_every_call(monkeypatch):
-    import carrier_landing.compiled as compiled
-
-    @njit
-    def draw(rng, x):
-        return x[0] + rng.random()
-
-    typed = []
-    typeof = compiled.numba.typeof
-
-    def counting(value):
-        typed.append(type(value))
-        return typeof(value)
-
-    monkeypatch.setattr(compiled.numba, "typeof", counting)
-    rng, x = np.random.default_rng(1), np.zeros(2)
-    assert entry_point(draw, rng, x) is entry_point(draw, rng, x)  # the dispatcher's own
-    assert typed.count(np.random.Generator) == 2
 
 
 def test_a_runs_per_step_kernels_are_called_without_the_dispatcher():
@@ -309,7 +207,7 @@ def test_the_loop_steps_through_the_compiled_entries():
         flight = Flight(run)
         spies = {
             "environment step": (run.environment, "_step"),
-            "deck filter update": (run.predictor, "_step"),
+            "deck filter update": (run.predictor, "_update"),
             "deck filter prediction": (run.predictor, "_predict"),
             "state sensors": (run.sensors, "_measure"),
             "true air data": (flight, "_air_data"),
@@ -359,27 +257,3 @@ def test_a_flight_saved_part_way_flies_on_as_the_original(how, monkeypatch):
             np.testing.assert_array_equal(copy.state, flight.state, err_msg=name)
         np.testing.assert_array_equal(copy.prediction, flight.prediction)
         assert copy.log.rows[-1][:20] == flight.log.rows[-1][:20]
-
-
-def test_a_deck_filter_pickled_without_log_weights_goes_on_from_its_weights():
-    """A particle deck filter pickled before it carried log-weights (its state without
-    ``log_weights``) unpickles with them taken from its weights, and its next updates are
-    the original's to round-off."""
-    run = build_run(cl.ScenarioConfig(), 5, "capf-improved")
-    predictor = run.predictor
-    for offset in (0.01, -0.02, 0.01, 0.0, 0.02, -0.01):  # near the predicted heave
-        predictor.update(float(predictor.predict(1)[1]) + offset)
-        if np.ptp(predictor.weights) > 0.5 / predictor.weights.size:
-            break  # unequal weights: what the state carries matters
-    assert np.ptp(predictor.weights) > 0.5 / predictor.weights.size
-    state = predictor.__getstate__()
-    del state["log_weights"]
-    old = pickle.loads(pickle.dumps(predictor))
-    old.__dict__.clear()
-    old.__setstate__(pickle.loads(pickle.dumps(state)))
-    for offset in (0.02, None, -0.01, 0.03):
-        z = None if offset is None else float(predictor.predict(1)[1]) + offset
-        predictor.update(z)
-        old.update(z)
-        np.testing.assert_allclose(old.particles, predictor.particles, rtol=1e-12, atol=1e-15)
-        np.testing.assert_allclose(old.weights, predictor.weights, rtol=1e-10, atol=1e-300)

@@ -1,5 +1,5 @@
 """FFBSm without state jitter by classes of identical states
-(``capf_ffbsm._ffbsm_step_unjittered``): the same numbers as the backward step over all
+(``capf.ffbsm._ffbsm_step_unjittered``): the same numbers as the backward step over all
 N^2 pairs (``_ffbsm_step``) up to round-off.
 
 Without jitter the transition density ``K(l, j)`` is zero unless particle ``l``'s state at

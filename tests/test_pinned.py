@@ -1,11 +1,11 @@
 """Refactors keep results: the built-in controllers fly the pinned runs as before.
 
-``tests/data/pinned_summaries.json`` was written by ``tools/pin_summaries.py`` on the code
-before the Controller-interface refactor (issue 10) and re-pinned once since, after the CAPF
-speed work of issue 13 changed its trajectories beyond round-off (the statistical check that
-justified it is in ``docs/performance.md``). This is a regression snapshot, an
-extra beside the known-answer tests: it catches a refactor that changes what is flown
-(stream order, a re-typed equation, a moved step), which the known-answer tests need not.
+``tests/data/pinned_summaries.json`` is written by ``tools/pin_summaries.py``. A change that
+moves results by round-off or new random draws is re-pinned after the paired equivalence
+check of ``tools/equivalence.py`` accepts it (``docs/performance.md``). This is a
+regression snapshot, an extra beside the known-answer tests: it catches a refactor that
+changes what is flown (stream order, a re-typed equation, a moved step), which the
+known-answer tests need not.
 Floats agree to round-off (1e-9 relative); statuses and counts exactly.
 
 Fields that a pin may predate (issue 10: ``invalid_controls``, ``saturated_controls`` and

@@ -272,11 +272,11 @@ def test_particle_filter_draws_independent_process_noise_for_every_particle():
     assert abs(cross) < 5 / np.sqrt(n)
 
 
-@pytest.mark.parametrize("method", ["pf", "kf", "ar", "none"])
+@pytest.mark.parametrize("method", ["kf", "ar", "none"])
 def test_a_series_of_updates_is_the_updates_one_by_one(method):
-    """``update_series`` (the pre-roll: the particle filter's in one compiled loop that
-    draws inside the kernel) leaves the predictor where the same observations given one
-    by one leave it: the same draws in the same order, the same state, to the last bit."""
+    """``update_series`` (the pre-roll) leaves a deterministic predictor where the same
+    observations given one by one leave it, to the last bit (the particle filter's series
+    draws its numbers in one block, tested below)."""
     model = DeckHeaveModel(wave_height_m=3.0)
     heave, _ = simulate_deck(model, DT, 1200, np.random.default_rng(2))
     obs = heave + 0.05 * np.random.default_rng(3).standard_normal(heave.size)

@@ -299,18 +299,3 @@ def test_a_deep_copy_keeps_the_sensors_arrays_read_only():
         copy.state_bias[0] = 99.0
     x = np.linspace(1.0, 6.0, 6)
     np.testing.assert_array_equal(copy.state(x), s.state(x))
-
-
-def test_sensors_pickled_with_public_arrays_load_and_measure_the_same():
-    """A sensors object pickled before its bias and standard deviations became read-only
-    properties (they were the attributes ``state_bias`` and ``state_noise_std``) loads
-    with them in their new place, read-only, and measures what the original does."""
-    s = Sensors(np.random.default_rng(6), STD, 0.05, 0.2, state_bias=np.full(6, -0.2))
-    state = s.__getstate__()
-    state["state_bias"] = np.array(state.pop("_bias"))  # the earlier layout, writeable
-    state["state_noise_std"] = np.array(state.pop("_std"))
-    old = Sensors.__new__(Sensors)
-    old.__setstate__(pickle.loads(pickle.dumps(state)))
-    assert not old.state_bias.flags.writeable
-    x = np.linspace(1.0, 6.0, 6)
-    np.testing.assert_array_equal(old.state(x), s.state(x))

@@ -1,6 +1,5 @@
 """The branch-free elementary functions of ``carrier_landing.vecmath``: their accuracy
-against the C library (NumPy) on dense random grids, their special values, and that a loop
-over them compiles without a library call (so that it can vectorise).
+against the C library (NumPy) on dense random grids, and their special values.
 
 The bounds are the measured worst cases over these grids (``docs/performance.md``): exp
 1 ulp, sin / cos 2 ulp on |x| <= 1e6 (NaN beyond), atan2 3 ulp, softplus 4 ulp. A wrong
@@ -202,7 +201,7 @@ def test_a_polynomial_in_estrins_form_is_the_polynomial(leading):
         scale = np.polynomial.polynomial.polyval(np.abs(x), np.abs(c))
         assert np.max(np.abs(compiled(x) - reference) / scale) < 1e-14, (size, leading)
     with pytest.raises(ValueError, match="1 to 16"):
-        vm._estrin_text(tuple(range(17)))
+        vm._polynomial(tuple(range(17)))
 
 
 def test_reduction_constants_sum_to_pi_and_ln2():
@@ -216,15 +215,6 @@ def test_reduction_constants_sum_to_pi_and_ln2():
         for part in (hi, mid):
             mantissa = np.frexp(part)[0] * 2.0**bits
             assert mantissa == np.floor(mantissa)
-
-
-# AVX-512 CPUs whose LLVM tuning prefers 256-bit vectors (LLVM's X86 "prefer-256-bit"
-# tuning): there an unmarked loop gets none.
-PREFER_256_BIT = {
-    "skylake-avx512", "cascadelake", "cooperlake", "cannonlake", "icelake-client",
-    "icelake-server", "tigerlake", "rocketlake", "alderlake", "sapphirerapids",
-    "emeraldrapids", "graniterapids", "graniterapids-d",
-}  # fmt: skip
 
 
 @njit

@@ -41,15 +41,19 @@ def _fly_here(seeds: int) -> list[dict]:
         for wind in WINDS:
             for run in range(seeds):
                 row = run_one(data, CONTROLLER, wind, run, 2024)
-                rows.append({k: row.get(k) for k in ("scenario", "wind", "run", "status", *METRICS)})
+                keys = ("scenario", "wind", "run", "status", *METRICS)
+                rows.append({k: row.get(k) for k in keys})
     return rows
 
 
 def fly(source: str, out: str, seeds: int) -> None:
     """Fly the runs with the package found in ``source`` (a child process)."""
     env = {**os.environ, "PYTHONPATH": os.path.abspath(source)}
-    code = f"import json, sys; sys.path.insert(0, {os.path.dirname(__file__)!r}); " \
-           f"import equivalence; json.dump(equivalence._fly_here({seeds}), open({out!r}, 'w'))"  # fmt: skip
+    here = os.path.dirname(os.path.abspath(__file__))
+    code = (
+        f"import json, sys; sys.path.insert(0, {here!r}); import equivalence; "
+        f"json.dump(equivalence._fly_here({seeds}), open({out!r}, 'w'))"
+    )
     subprocess.run([sys.executable, "-c", code], env=env, check=True)
 
 

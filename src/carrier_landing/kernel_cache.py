@@ -25,7 +25,6 @@ import os
 from pathlib import Path
 
 import numba
-from numba.core import config
 
 __all__ = ["cache_dir", "njit", "source_digest"]
 
@@ -65,9 +64,9 @@ def njit(*args, **options):
 def _decorate(function, options):
     if not options.get("cache"):
         return numba.njit(**options)(function)
-    previous = config.CACHE_DIR
-    config.CACHE_DIR = cache_dir()
+    previous = numba.config.CACHE_DIR
+    numba.config.CACHE_DIR = cache_dir()
     try:
         return numba.njit(**options)(function)
     finally:
-        config.CACHE_DIR = previous
+        numba.config.CACHE_DIR = previous

@@ -83,8 +83,7 @@ def float_bits(typingctx, value):
 # 1.5 * 2^52: adding it to an integral float |k| < 2^51 puts k in the low bits of the
 # sum's mantissa, so k as an integer is the difference of the two bit patterns. A
 # float-to-int64 conversion has no vector instruction before AVX-512 (LLVM then converts
-# lane by lane: exp 3.0 against 2.0 ns on AVX2); the addition and the integer arithmetic
-# on the bits do.
+# lane by lane); the addition and the integer arithmetic on the bits do.
 _ROUNDING_BIAS = 6755399441055744.0
 _ROUNDING_BIAS_BITS = int(np.float64(_ROUNDING_BIAS).view(np.int64))
 
@@ -159,31 +158,50 @@ _ATAN = _interpolated_power_series(lambda s: _arc_correction(s, -1.0), _TAN_PI_8
 _ATANH = _interpolated_power_series(lambda s: _arc_correction(s, 1.0), 1.0 / 9.0, 13)
 
 
-def _estrin_text(c: tuple[float, ...]) -> str:
-    """``c[0] + c[1] x + ...`` in Estrin's form: ``low + x^m high`` with ``m`` the largest
-    power of two below ``len(c)``, each half again so (``x2, x4, x8`` named by the caller)."""
+def _estrin(c: tuple[float, ...]):
+    """A compiled ``(x, x2, x4, x8) -> c[0] + c[1] x + ...`` in Estrin's form: ``low + x^m
+    high`` with ``m`` the largest power of two below ``len(c)``, each half again so."""
     if not 1 <= len(c) <= 16:  # x2, x4, x8: up to 16 terms
         raise ValueError(f"Estrin's form here takes 1 to 16 coefficients; got {len(c)}")
-    if len(c) <= 2:
-        return repr(c[0]) if len(c) == 1 else f"({c[0]!r} + {c[1]!r} * x)"
+    if len(c) == 1:
+        c0 = c[0]
+        return _kernel(lambda x, x2, x4, x8: c0)
+    if len(c) == 2:
+        c0, c1 = c
+        return _kernel(lambda x, x2, x4, x8: c0 + c1 * x)
     m = 1 << (len(c) - 1).bit_length() - 1
-    return f"({_estrin_text(c[:m])} + x{m} * {_estrin_text(c[m:])})"
+    low, high = _estrin(c[:m]), _estrin(c[m:])
+    if m == 2:
+        return _kernel(lambda x, x2, x4, x8: low(x, x2, x4, x8) + x2 * high(x, x2, x4, x8))
+    if m == 4:
+        return _kernel(lambda x, x2, x4, x8: low(x, x2, x4, x8) + x4 * high(x, x2, x4, x8))
+    return _kernel(lambda x, x2, x4, x8: low(x, x2, x4, x8) + x8 * high(x, x2, x4, x8))
 
 
 def _polynomial(coefficients: tuple[float, ...], leading: int = 0):
-    """A compiled ``c[0] + c[1] x + ...`` written out (a loop over a tuple would compile to
-    a switch, which stops the vectoriser): the first ``leading`` terms in Horner's form
-    around the rest in Estrin's. Horner's is a chain of one multiply-add per term, each
-    waiting for the last; Estrin's longest chain is ~log2 of the degree, and the CAPF's SIMD
-    passes wait on these chains (``docs/performance.md``). ``exp``'s polynomial is its whole
-    result, so its first term stays in Horner's form: one rounding of ``1 + x E``."""
-    text = _estrin_text(coefficients[leading:])
+    """A compiled ``c[0] + c[1] x + ...`` (the terms as closures over the coefficients, each
+    forced inline: a loop over a tuple would compile to a switch, which stops the
+    vectoriser): the first ``leading`` terms in Horner's form around the rest in Estrin's.
+    Horner's is a chain of one multiply-add per term, each waiting for the last; Estrin's
+    longest chain is ~log2 of the degree, and the CAPF's SIMD passes wait on these chains
+    (``docs/performance.md``). ``exp``'s polynomial is its whole result, so its first term
+    stays in Horner's form: one rounding of ``1 + x E``."""
+    inner = _estrin(coefficients[leading:])
     for c in reversed(coefficients[:leading]):
-        text = f"{c!r} + x * ({text})"
-    powers = "    x2 = x * x\n    x4 = x2 * x2\n    x8 = x4 * x4\n"
-    namespace: dict = {}
-    exec(f"def polynomial(x):\n{powers}    return {text}\n", namespace)  # noqa: S102
-    return _kernel(namespace["polynomial"])
+        inner = _horner_step(c, inner)
+
+    def polynomial(x):
+        x2 = x * x
+        x4 = x2 * x2
+        x8 = x4 * x4
+        return inner(x, x2, x4, x8)
+
+    return _kernel(polynomial)
+
+
+def _horner_step(c: float, inner):
+    """``c + x * inner``."""
+    return _kernel(lambda x, x2, x4, x8: c + x * inner(x, x2, x4, x8))
 
 
 _EXP_POLY = _polynomial(_EXP, leading=1)

@@ -80,7 +80,7 @@ def trim(
             or throttle outside ``limits`` (a clear error, never a clipped wrong answer).
 
     A trim found is kept for this process (a frozen result of a pure function: every run
-    of a campaign trims the same preset, ~1.7 ms a solve); an error is raised each time.
+    of a campaign trims the same preset); an error is raised each time.
     """
     limits = limits or ActuatorLimits()
     # The classes of the parameters and of the two numbers, and the sign of a zero angle,

@@ -23,8 +23,8 @@ run needs (the scenario of each wind, the trim within the actuator limits, the p
 the environment with its air-wake table, the deck predictor and each controller), so a
 configuration error is one :class:`~carrier_landing.errors.ConfigError` before anything is
 written; it also flies the first steps of each, so every kernel is compiled and cached in
-the client before a worker starts (processes that filled an empty Numba cache at the same
-time have crashed later loaders: ``docs/performance.md``). Inside a run nothing raises:
+the client before a worker starts (processes that fill one Numba cache at once can corrupt
+it: :mod:`carrier_landing.kernel_cache`). Inside a run nothing raises:
 an unexpected exception becomes the status ``error`` with ``"<type>: <message>"`` in the
 ``error`` field and the traceback in ``traceback``, and the campaign goes on.
 """
@@ -122,14 +122,12 @@ def importable_paths() -> list[str]:
 Task = tuple[str, str, str, int]  # scenario, controller, wind, run
 
 # The local cluster (its scheduler and nannies in this process, its workers) runs without
-# Dask's statistical profiler, which samples the running thread's Python stack every
-# 10 ms (it cost a landing 10-15 % on one worker), and with its monitoring callbacks less
-# often than Dask's defaults: the event-loop tick every 1 s (20 ms), the system monitor
-# every 5 s (0.5 s), the memory monitor every 1 s (0.1 s). On two cores the longer periods
-# saved ~10 ms of the client's CPU per landing, the nannies' memory monitor the largest
-# part (``docs/performance.md``). Only monitoring changes: no run's numbers (the memory
-# monitor also drives spilling, pausing and the nanny's restart of a worker near its
-# memory limit, which now react within 1 s, not 0.1 s). Workers started by
+# Dask's statistical profiler, which samples the running thread's Python stack, and with its
+# monitoring callbacks less often than Dask's defaults: the event-loop tick every 1 s, the
+# system monitor every 5 s, the memory monitor every 1 s (``docs/performance.md`` has what
+# each costs). Only monitoring changes: no run's numbers (the memory monitor also drives
+# spilling, pausing and the nanny's restart of a worker near its memory limit, which then
+# react within 1 s). Workers started by
 # hand get the same from the environment variables of :data:`WORKER_ENVIRONMENT` (the
 # cluster recipe there).
 WORKER_CONFIG = {
@@ -168,12 +166,11 @@ def freeze_long_lived_objects() -> None:
     """In a worker process, once (after its first run): collect, then move every object
     alive (modules, compiled kernels, Dask's own) to the cyclic collector's permanent
     generation (``gc.freeze``). Without it every ~8th landing met a full collection that
-    walked that whole heap (~14 ms a landing in-process, more in a worker:
-    ``docs/performance.md``). Objects created later are collected as before; a frozen
-    object is still freed when its last reference goes, only a frozen reference cycle
-    stays. The serial executor does not call it: there the process is the user's (as it
-    is for a cluster of workers in the client's own process, ``processes=False``, which
-    would be frozen too)."""
+    walked that whole heap (``docs/performance.md``). Objects created later are collected
+    as before; a frozen object is still freed when its last reference goes, only a frozen
+    reference cycle stays. The serial executor does not call it: there the process is the
+    user's (as it is for a cluster of workers in the client's own process,
+    ``processes=False``, which would be frozen too)."""
     if os.getpid() in _frozen_pids:  # the pid: a forked child starts afresh
         return
     gc.collect()

@@ -75,15 +75,15 @@ def copy_observation(observation: Observation, state: np.ndarray, last_control: 
     _copy_into(deck, prediction)
 
 
-# The dtype instance NumPy's float arrays carry: a test by ``is`` is ~50 ns less than by
-# ``==`` (another instance of float64 fails it, and its caller takes the general path).
+# The dtype instance NumPy's float arrays carry: tested by ``is``, cheaper than ``==``
+# (another instance of float64 fails it, and its caller takes the general path).
 FLOAT64 = np.dtype(np.float64)
 
 
 def _copy_into(target: np.ndarray, values) -> None:
     """``np.copyto(target, values)``; a float array into a float array by assignment
-    (~0.1 us against copyto's ~0.4, the same broadcasting; anything else keeps copyto's
-    casting rule)."""
+    (cheaper than copyto, the same broadcasting; anything else keeps copyto's casting
+    rule)."""
     if type(values) is np.ndarray and values.dtype is FLOAT64 and target.dtype is FLOAT64:
         target[...] = values
     else:
@@ -93,7 +93,7 @@ def _copy_into(target: np.ndarray, values) -> None:
 def frozen(array: np.ndarray) -> np.ndarray:
     """A read-only float copy of ``array`` (observations share no memory with the loop)."""
     out = np.array(array, dtype=float)
-    out.setflags(write=False)  # ~0.5 us less than through ``out.flags`` (three a step)
+    out.setflags(write=False)  # cheaper than through ``out.flags``
     return out
 
 

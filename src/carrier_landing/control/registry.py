@@ -139,4 +139,4 @@ def is_known(name: str) -> bool:
         return bool(module and attribute) and all(
             part.isidentifier() for part in (*module.split("."), *attribute.split("."))
         )
-    return name in _installed()  # scanning the installed distributions costs ~3 ms
+    return name in _installed()  # scans the installed distributions: the last resort

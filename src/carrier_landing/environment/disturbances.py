@@ -263,7 +263,7 @@ class Environment(CompiledCalls):
 
     def _resolve_calls(self) -> None:
         """environment_step for this run's types, called without the dispatcher's type
-        resolution (its NamedTuple arguments cost ~5 us a step): compiled.entry_point."""
+        resolution of its NamedTuple arguments: compiled.entry_point."""
         self._step = entry_point(
             environment_step, self.wind, self.airwake, self._table, self._deck_kernel,
             self._state, 0.0, 0.0, 0.0, 0.0, self.dt, np.zeros(5), np.zeros(3),

@@ -26,8 +26,8 @@ def discretize_exact(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarra
 
 # Every run of a campaign discretises the same deck model twice (the sea and the deck
 # filter's model): computed once per system. Besides the time, ``expm``'s LAPACK call
-# wakes OpenBLAS's worker threads, which then spin for ~0.1 s on the other core, time a
-# second worker process (or test process) running beside it loses (docs/performance.md).
+# wakes OpenBLAS's worker threads, which then spin on the other core, time a second worker
+# process (or test process) running beside it loses (docs/performance.md).
 @lru_cache(maxsize=64)
 def _discretized(a_bytes: bytes, b_bytes: bytes, n: int, dt: float):
     a = np.frombuffer(a_bytes).reshape(n, n)
@@ -51,7 +51,7 @@ def _discretized(a_bytes: bytes, b_bytes: bytes, n: int, dt: float):
 def stationary_covariance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Solve ``A P + P A^T + B B^T = 0`` for the stationary covariance ``P`` (a new array
     at each call; solved once per system, as :func:`discretize_exact` discretises: a run's
-    build asks for it six times, ~0.2 ms each)."""
+    build asks for it six times)."""
     a = np.atleast_2d(np.asarray(a, dtype=float))
     b = np.asarray(b, dtype=float).reshape(a.shape[0], -1)
     return _stationary(a.tobytes(), b.tobytes(), a.shape[0]).copy()

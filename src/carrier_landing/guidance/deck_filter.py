@@ -136,6 +136,6 @@ def weighted_mean(weights, particles, out):
 @njit(cache=True, error_model="numpy")
 def pf_predict(weights, particles, a_d, steps, out):
     """The heave of ``A_d^j`` times the weighted mean, ``j = 0..steps``, into ``out``
-    (returns nothing: boxing a returned array costs ~0.5 us a call)."""
+    (returns nothing: a returned array would be boxed at every call)."""
     mean = weighted_mean(weights, particles, np.empty(particles.shape[1]))
     propagate_mean(a_d, mean, steps, out)

@@ -142,8 +142,8 @@ class Flight(CompiledCalls):
         return self.prediction[: self.run.controller.horizon + 1]
 
     def _resolve_calls(self) -> None:
-        """The kernels of every step, called without the dispatcher's type resolution (its
-        NamedTuple arguments cost a few microseconds a call): compiled.entry_point."""
+        """The kernels of every step, called without the dispatcher's type resolution of
+        their NamedTuple arguments: compiled.entry_point."""
         run = self.run
         self._air_data = entry_point(true_air_data, self.state, 0.0, 0.0, run.problem)
         self._rk4 = entry_point(rk4_step, self.state, self.applied, 0.0, 0.0, run.plant,
@@ -299,8 +299,8 @@ def warm_up(run: Run, steps: int = 2) -> None:
     run calls is then compiled, or loaded from Numba's on-disk cache, in this process.
 
     A campaign does this in the client for each of its settings before any worker starts,
-    so that the workers only read the cache (processes that filled an empty cache at the
-    same time have crashed later loaders: ``docs/performance.md``).
+    so that the workers only read the cache (processes that fill one cache at once can
+    corrupt it: :mod:`carrier_landing.kernel_cache`).
     """
     _drive(Flight(run), run, steps)
 

@@ -273,7 +273,7 @@ class CapfController(CompiledCalls):
         ws = self.workspace
         self._kernel(self.settings, self.problem, self.aircraft, inputs, ws)
         ue, ut = ws.control.tolist()
-        # Not strict (0.3 us): the workspace's info holds NUM_INFO values by construction.
+        # Not strict: the workspace's info holds NUM_INFO values by construction.
         info = dict(zip(INFO_NAMES, ws.info.tolist(), strict=False))
         # The traditional method handles the input limits softly, so its estimate may leave
         # them; what it returns is saturated to the hard limits (the amount it exceeded them

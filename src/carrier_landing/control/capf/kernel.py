@@ -28,12 +28,11 @@ of :func:`capf_kernel` solves at control step ``k`` with ``N`` particles over th
   the total final weight of its descendants) or FFBSm (Eqs. 26-28, :mod:`.ffbsm`);
 * line 12, the estimate (Eq. 29, the paper's Eq. 20 in the NMPC's terms):
   :func:`_write_control`, the smoothed mean of the first moves or the best one;
-  :func:`_write_diagnostics` writes the solve's diagnostics (:data:`.types.INFO`).
+  :func:`.diagnostics.write_diagnostics` writes the solve's diagnostics.
 
-If every particle's weight is zero or non-finite the kernel returns the last control and
-sets ``fallback``. Everything it touches is passed in (:mod:`.types`): the settings, the
-inputs of the solve and the preallocated workspace; it allocates nothing but the sorted
-uniforms of multinomial resampling.
+If every weight is zero or non-finite the kernel returns the last control and sets
+``fallback``. It takes the settings, the inputs and the preallocated workspace
+(:mod:`.types`) and allocates nothing but the sorted uniforms of multinomial resampling.
 
 How the stage runs: lines 5-8 work on ``workspace.lanes``, one row per quantity (the state,
 the move, the parent's move, the cost, the penalty) and one column per particle, in passes
@@ -56,6 +55,7 @@ from numba import prange
 from numba.extending import register_jitable
 
 from carrier_landing.aircraft.integrate import rk4_tuple
+from carrier_landing.control.capf.diagnostics import violation, write_diagnostics
 from carrier_landing.control.capf.ffbsm import ffbsm_backward_step
 from carrier_landing.control.capf.lanes import (
     CONTROL,
@@ -73,7 +73,7 @@ from carrier_landing.control.capf.types import (
     SMOOTHER_GENEALOGY,
     StageScales,
 )
-from carrier_landing.control.problem import control_violation, project_control, state_margins
+from carrier_landing.control.problem import project_control
 from carrier_landing.control.sampling import INPUTS_HARD
 from carrier_landing.kernel_cache import njit
 from carrier_landing.smc import (
@@ -112,7 +112,7 @@ def _algorithm_1(stage):
                 ws.info[:] = 0.0
                 ws.info[INFO.temperature] = inputs.temperature
                 ws.info[INFO.fallback] = 1.0
-                ws.info[INFO.hard_violation] = _violation(problem, inputs, ws)
+                ws.info[INFO.hard_violation] = violation(problem, inputs, ws)
                 return
             ess = effective_sample_size(ws.scratch)
             if ess < ess_min:
@@ -121,7 +121,7 @@ def _algorithm_1(stage):
                 num_resamples += 1
         _smooth_first_moves(s, problem, ws, use_jitter, inputs.jitter)  # backward smoothing
         _write_control(s, problem, inputs, ws)  # line 12
-        _write_diagnostics(s, problem, inputs, ws, ess_min, num_resamples)
+        write_diagnostics(s, problem, inputs, ws, ess_min, num_resamples)
 
     return solve
 
@@ -398,48 +398,3 @@ def _write_control(s, problem, inputs, ws):
                 best = j
         ws.control[0] = first[best, 0]
         ws.control[1] = first[best, 1]
-
-
-@register_jitable(**INLINE_OPTIONS)
-def _write_diagnostics(s, problem, inputs, ws, ess_min, num_resamples):
-    """The diagnostics (:class:`.types.InfoIndex`) of a solve that did not fall back."""
-    n, horizon = s.num_particles, s.horizon
-    sw, weights, costs = ws.smoothed, ws.weights, ws.path_costs
-    distinct = 0
-    for j in range(n):
-        if sw[j] > 1e-12:
-            distinct += 1
-    expected = 0.0
-    best_cost = np.inf
-    best_final = 0
-    for j in range(n):
-        expected += weights[horizon, j] * costs[horizon, j]
-        if costs[horizon, j] < best_cost:
-            best_cost = costs[horizon, j]
-            best_final = j
-    # Largest state margin along the lowest-cost path.
-    worst = -np.inf
-    j = best_final
-    for t in range(horizon, 0, -1):
-        for g in state_margins(ws.states[t, j], inputs.wind_x, inputs.wind_h, problem):
-            if g > worst:
-                worst = g
-        j = ws.parents[t, j]
-    info = ws.info
-    info[INFO.ess_first_moves] = effective_sample_size(sw)
-    info[INFO.ess_min] = ess_min
-    info[INFO.distinct_first_moves] = distinct
-    info[INFO.num_resamples] = num_resamples
-    info[INFO.expected_cost] = expected
-    info[INFO.best_cost] = best_cost
-    info[INFO.max_state_margin] = worst
-    info[INFO.temperature] = inputs.temperature
-    info[INFO.fallback] = 0.0
-    info[INFO.hard_violation] = _violation(problem, inputs, ws)
-
-
-@register_jitable(**INLINE_OPTIONS)
-def _violation(problem, inputs, ws):
-    """How far ``ws.control`` exceeds the hard input limits after the last control."""
-    u_prev = inputs.last_control
-    return control_violation(ws.control[0], ws.control[1], u_prev[0], u_prev[1], problem)
