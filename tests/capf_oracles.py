@@ -13,7 +13,6 @@ Gaussian conditioning or plain importance sampling can give the posterior indepe
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from carrier_landing.aircraft.integrate import rk4_tuple
 from carrier_landing.aircraft.parameters import get_preset
@@ -22,6 +21,7 @@ from carrier_landing.config import CapfConfig, ScenarioConfig
 from carrier_landing.control.capf.controller import CapfController, build_capf_settings
 from carrier_landing.control.interface import Observation, frozen
 from carrier_landing.control.problem import build_problem, stage_cost_and_margins
+from carrier_landing.kernel_cache import njit
 
 PRESET = get_preset("paper")
 LIMITS = ScenarioConfig().actuators.limits()

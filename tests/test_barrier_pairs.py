@@ -7,13 +7,13 @@ from typing import NamedTuple
 
 import numpy as np
 import pytest
-from numba import njit
 
 import carrier_landing as cl
 from capf_oracles import PRESET, PROBLEM, barrier_square
 from carrier_landing.control.problem import state_margins
 from carrier_landing.control.rollout import paired_state_barrier_exact, stage_cost_penalty
 from carrier_landing.control.sampling import INPUTS_HARD
+from carrier_landing.kernel_cache import njit
 from carrier_landing.simulation.setup import build_run
 from carrier_landing.vecmath import FASTMATH
 
@@ -29,7 +29,7 @@ class _Settings(NamedTuple):
     input_constraints: int = INPUTS_HARD
 
 
-@njit(error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _penalties(settings, problem, aircraft, states, wind_x, wind_h, out):
     """The compiled stage penalty (the kernels' flags) at each state, trim control held."""
     control = (problem.delta_e_trim, problem.delta_t_trim)

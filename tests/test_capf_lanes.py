@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from numba import njit
 
 from capf_oracles import PRESET, PROBLEM, WIND, barrier_square, make_controller, start_state
 from carrier_landing.control.capf.lanes import LANE_ROWS, cost_and_penalty
 from carrier_landing.control.problem import input_margins, state_margins
 from carrier_landing.control.rollout import barrier_sum, stage_cost_penalty
+from carrier_landing.kernel_cache import njit
 from carrier_landing.vecmath import FASTMATH
 
 ALPHA, BETA = 14.0, 10.0  # alpha > beta: either taken for the other in a pass shows
@@ -25,7 +25,7 @@ N = 16
 CUT_OFF_SLACK = 18 * 1.2e-9
 
 
-@njit(fastmath=FASTMATH, error_model="numpy")
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _compiled_pass(settings, problem, aircraft, lanes, start, stop, wind_x, wind_h):
     cost_and_penalty(settings, problem, aircraft, lanes, start, stop, 0.0, wind_x, wind_h)
 
@@ -34,7 +34,7 @@ def _cost_pass(settings, lanes, n, wind_x, wind_h, problem=PROBLEM, start=0):
     _compiled_pass(settings, problem, PRESET.params, lanes, start, n, wind_x, wind_h)
 
 
-@njit(fastmath=FASTMATH, error_model="numpy")
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _compiled_columns(settings, problem, aircraft, lanes, n, wind_x, wind_h, out):
     for j in range(n):
         state = (lanes[0, j], lanes[1, j], lanes[2, j], lanes[3, j], lanes[4, j], lanes[5, j])
@@ -206,7 +206,7 @@ def test_the_soft_load_limit_enters_the_cost():
     assert np.all(extra[[0, 1, 2, 4, 5]] == 0.0)
 
 
-@njit(error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _barrier_sums(margins10, margins12, alpha, beta):
     return (
         barrier_sum((margins10[0],), alpha, beta),

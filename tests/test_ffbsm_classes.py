@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from numba import njit
 
 from capf_oracles import PROBLEM, TRIM, make_controller, observe, start_state
 from carrier_landing.control.capf.ffbsm import (
@@ -31,15 +30,16 @@ from carrier_landing.control.capf.ffbsm import (
     ffbsm_backward_step,
 )
 from carrier_landing.control.capf.types import allocate_workspace
+from carrier_landing.kernel_cache import njit
 from carrier_landing.vecmath import FASTMATH
 
 
-@njit(fastmath=FASTMATH, error_model="numpy")
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _classes(states, n, classes, buckets):
     _state_classes(states, n, classes, buckets)
 
 
-@njit(fastmath=FASTMATH, error_model="numpy")
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _both(s, problem, t, ws, fast_out, full_out):
     ws.smoothed_next[:] = np.nan
     done = _ffbsm_step_unjittered(s, t, ws)
@@ -140,7 +140,7 @@ def test_unjittered_backward_step_is_the_full_one(case, poison):
     assert (shared > 0) == (copies or poison == "copy")  # classes of several particles
 
 
-@njit(fastmath=FASTMATH, error_model="numpy")
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _kernel_step(s, problem, t, ws, out):
     ffbsm_backward_step(s, problem, t, ws, False, np.zeros(6))
     out[:] = ws.smoothed_next
@@ -175,7 +175,7 @@ def test_the_kernel_takes_the_classes_without_jitter_and_the_full_step_with_it()
         assert (ws.classes[0, :50] != -7).any() == touched
 
 
-@njit(fastmath=FASTMATH, error_model="numpy")
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _kernel_step_jitter(s, problem, t, ws, jittered, out):
     ffbsm_backward_step(s, problem, t, ws, jittered, np.full(6, 0.01 if jittered else 0.0))
     out[:] = ws.smoothed_next

@@ -6,7 +6,6 @@ import json
 
 import numpy as np
 import pytest
-from numba import njit
 from scipy.optimize import minimize
 from typer.testing import CliRunner
 
@@ -18,6 +17,7 @@ from carrier_landing.config import GradientNmpcConfig, ScenarioConfig, with_over
 from carrier_landing.control.gradient.nmpc import GradientNMPC
 from carrier_landing.control.interface import Observation, frozen
 from carrier_landing.control.problem import build_problem, load_penalty, stage_cost_and_margins
+from carrier_landing.kernel_cache import njit
 from carrier_landing.simulation.loop import simulate
 
 PRESET = get_preset("paper")
@@ -165,26 +165,22 @@ def test_short_calm_landing(kind):
 
 @pytest.mark.slow
 def test_severe_landing_with_ipopt_end_to_end(tmp_path):
+    """The command line flies IPOPT through a severe-wind landing (the last 800 m of the
+    approach; the whole approach is a pinned landing, ``tests/test_pinned.py``)."""
+    config = tmp_path / "short.toml"
+    config.write_text("initial_x_m = -800.0\n")
+    out = tmp_path / "out"
     result = CliRunner().invoke(
         app,
-        [
-            "simulate",
-            "--controller",
-            "nmpc-ipopt",
-            "--wind",
-            "severe",
-            "--seed",
-            "2",
-            "--out",
-            str(tmp_path),
-        ],
-    )
+        ["simulate", "--controller", "nmpc-ipopt", "--wind", "severe", "--seed", "2",
+         "--config", str(config), "--out", str(out)],
+    )  # fmt: skip
     assert result.exit_code == 0, result.output
-    summary = json.loads((tmp_path / "summary.json").read_text())
+    summary = json.loads((out / "summary.json").read_text())
     assert summary["controller"] == "nmpc-ipopt"
     assert summary["status"] == "landed"
     assert summary["landing_error_m"] < 0.5
-    assert (tmp_path / "landing_nmpc-ipopt.png").exists()
+    assert (out / "landing_nmpc-ipopt.png").exists()
 
 
 def test_solver_failure_falls_back_to_the_previous_plan():

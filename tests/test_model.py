@@ -7,7 +7,6 @@ from decimal import Decimal, localcontext
 
 import numpy as np
 import pytest
-from numba import njit
 
 from carrier_landing.aircraft.model import (
     air_data,
@@ -20,6 +19,7 @@ from carrier_landing.aircraft.parameters import PRESETS, ActuatorLimits, paper_p
 from carrier_landing.aircraft.state import THETA, H, U, W, X
 from carrier_landing.aircraft.trim import trim
 from carrier_landing.errors import TrimError
+from carrier_landing.kernel_cache import njit
 
 
 @njit(cache=True)

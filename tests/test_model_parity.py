@@ -5,10 +5,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
-from numba import njit
 
 from carrier_landing.aircraft.model import longitudinal_derivatives
 from carrier_landing.aircraft.parameters import PRESETS
+from carrier_landing.kernel_cache import njit
 
 ca.GlobalOptions.setNumpyMode(1)
 

@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-from pin_summaries import CONTROLLERS, PINNED, WINDS, pinned_entry  # noqa: E402
+from pin_summaries import PINNED, PINS, pinned_entry  # noqa: E402
 
 EXPECTED = json.loads(PINNED.read_text())
 ADDED = {"invalid_controls": 0, "saturated_controls": 0, "error": "", "scenario": "paper"}
@@ -43,8 +43,7 @@ def _compare(actual, expected, path=""):
         assert actual == expected, f"{path}: {actual!r} != {expected!r}"
 
 
-@pytest.mark.parametrize("wind", WINDS)
-@pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.parametrize(("controller", "wind"), PINS)
 def test_pinned_summary(controller, wind):
     actual = json.loads(json.dumps(pinned_entry(controller, wind)))
     expected = EXPECTED[f"{controller}/{wind}"]

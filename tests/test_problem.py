@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from numba import njit
 from scipy.optimize import minimize
 
 from carrier_landing.aircraft.parameters import get_preset
@@ -32,6 +31,7 @@ from carrier_landing.control.problem import (
     state_margins,
 )
 from carrier_landing.guidance.glide_slope import glide_slope_height
+from carrier_landing.kernel_cache import njit
 
 PRESET = get_preset("paper")
 WEIGHTS = {

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from numba import njit
 
+from carrier_landing.kernel_cache import njit
 from carrier_landing.smc import (
     effective_sample_size,
     multinomial_resample_array,

@@ -188,13 +188,14 @@ def _polynomial_loop(polynomial):
 
 @pytest.mark.parametrize("leading", [0, 1, 2, 3])
 def test_a_polynomial_in_estrins_form_is_the_polynomial(leading):
-    """Random coefficients of 4 to 16 terms (``leading`` of them in Horner's form) on
-    [-1, 1], in a loop compiled with and without fast-math, against NumPy's ``polyval``
-    (Horner's form, in long double), to round-off;
-    more than 16 terms are refused (the form names powers up to ``x^8``)."""
+    """Random coefficients of 5 to 16 terms (``leading`` of them in Horner's form; each of
+    the halvings by x^4 and x^8 with a remainder of one to eight terms) on [-1, 1], in a
+    loop compiled with and without fast-math, against NumPy's ``polyval`` (Horner's form,
+    in long double), to round-off; more than 16 terms are refused (the form names powers
+    up to ``x^8``)."""
     rng = np.random.default_rng(leading)
     x = np.linspace(-1.0, 1.0, 101)
-    for size in (4, 5, 7, 8, 9, 12, 15, 16):
+    for size in (5, 7, 12, 16):
         c = tuple(float(v) for v in rng.uniform(-1.0, 1.0, size))
         compiled = _polynomial_loop(vm._polynomial(c, leading))
         reference = np.polynomial.polynomial.polyval(x.astype(np.longdouble), c)

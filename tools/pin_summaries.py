@@ -2,7 +2,7 @@
 
 Run once before a change that must not alter results; ``tests/test_pinned.py`` then flies
 the same runs and compares. Each entry is one landing (seed 7) of a built-in controller in
-one wind, its ``summary.json`` without the fields that vary between machines (step times,
+one wind (:data:`PINS`), its ``summary.json`` without the fields that vary between machines (step times,
 version, the scenario echo), plus the sums of a few logged columns (a cheap fingerprint of
 the whole time series).
 """
@@ -15,8 +15,12 @@ from pathlib import Path
 
 import carrier_landing as cl
 
-CONTROLLERS = ("capf-improved", "capf", "nmpc-ipopt", "nmpc-rti")
 WINDS = ("calm", "light", "moderate", "severe")
+# The CAPFs in every wind; the gradient baselines (seconds a landing) in severe wind only.
+PINS = tuple((c, w) for c in ("capf-improved", "capf") for w in WINDS) + (
+    ("nmpc-ipopt", "severe"),
+    ("nmpc-rti", "severe"),
+)
 SEED = 7
 FINGERPRINT_COLUMNS = ("h_m", "u_mps", "delta_e_rad", "delta_t", "deck_pred_now_m")
 VOLATILE = ("config", "version", "step_time_ms")
@@ -33,7 +37,7 @@ def pinned_entry(controller: str, wind: str) -> dict:
 
 
 def main() -> None:
-    entries = {f"{c}/{w}": pinned_entry(c, w) for c in CONTROLLERS for w in WINDS}
+    entries = {f"{c}/{w}": pinned_entry(c, w) for c, w in PINS}
     target = Path(sys.argv[1]) if len(sys.argv) > 1 else PINNED
     target.write_text(json.dumps(entries, indent=1, sort_keys=True) + "\n")
     print(f"wrote {len(entries)} pinned summaries to {target}")

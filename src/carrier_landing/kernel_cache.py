@@ -6,9 +6,9 @@ would load the machine code compiled before the edit. Every kernel of the packag
 :func:`njit` from this module instead of Numba's, which decorates it while Numba's public
 ``NUMBA_CACHE_DIR`` setting (``numba.config.CACHE_DIR``) names :func:`cache_dir`: a folder
 of its own for each content of the package's source, under ``$NUMBA_CACHE_DIR`` if the
-user set one, else under the user's cache folder. An edit anywhere in the package gives a
-new folder, so no kernel can load code compiled from other sources; the setting is put
-back after each decoration, so other Numba users in the process are not affected.
+user set one, else under the user's cache folder. An edit of any file a kernel may depend
+on gives a new folder, so no kernel can load code compiled from other sources; the setting
+is put back after each decoration, so other Numba users in the process are not affected.
 
 Processes that fill one cache at once can still corrupt it (Numba's index file is written
 without a lock, numba/numba#4807): a campaign therefore flies the first steps of each of
@@ -29,14 +29,23 @@ import numba
 __all__ = ["cache_dir", "njit", "source_digest"]
 
 _PACKAGE = Path(__file__).resolve().parent
+# Parts of the package that no kernel imports (the import-linter contracts of
+# ``pyproject.toml`` keep the physics and the loop's kernels from importing them): an edit
+# there compiles nothing again.
+_WITHOUT_KERNELS = ("cli", "config", "campaign", "plots", "gym.py", "output.py",
+                    "example_config.py")  # fmt: skip
 
 
 @functools.cache
 def source_digest(package: Path = _PACKAGE) -> str:
-    """A digest of the contents of every Python file of ``package`` (with their paths)."""
+    """A digest of the contents of the package's Python files that kernels may depend on
+    (with their paths)."""
     digest = hashlib.sha256()
     for path in sorted(package.rglob("*.py")):
-        digest.update(path.relative_to(package).as_posix().encode())
+        relative = path.relative_to(package)
+        if relative.parts[0] in _WITHOUT_KERNELS:
+            continue
+        digest.update(relative.as_posix().encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
 
