@@ -155,12 +155,13 @@ def make_controller(
     output="mean",
     target_ess_fraction=None,
     problem=PROBLEM,
-    parallel=None,
+    parallel=False,
     held_importance_sampling=True,
     substeps=1,
 ):
     """A CAPF controller on the shared problem (or ``problem``), reset to the trim control
-    (step it with :func:`observe`)."""
+    (step it with :func:`observe`); on one core unless ``parallel`` (the test workers use
+    both cores already, and the parallel kernel is compiled only where a test needs it)."""
     std = np.broadcast_to(np.asarray(std, dtype=float), (2,))
     cfg = CapfConfig(
         num_particles=n,

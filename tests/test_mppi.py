@@ -233,6 +233,28 @@ def test_control_is_the_weighted_mean_of_its_rollouts(std, smoothing, gamma, tem
     assert ctrl.temperature == pytest.approx(temperature, rel=1e-12)
 
 
+def test_the_rollouts_on_all_cores_give_the_serial_numbers():
+    """150 samples (above the parallel threshold): the kernel with its rollouts on all cores
+    gives the serial kernel's control, diagnostics and updated sequence over three
+    iterations (one body per sample; the samples' sums are taken in the same order)."""
+    cfg = MppiConfig(num_samples=150, horizon=6, sampling_std_delta_e_rad=0.05,
+                     sampling_std_delta_t=0.03, smoothing="savitzky-golay")  # fmt: skip
+    serial = MppiController(build_mppi_settings(cfg, PROBLEM, parallel=False), PROBLEM,
+                            AIRCRAFT, np.random.default_rng(3), cfg.temperature)  # fmt: skip
+    parallel = MppiController(build_mppi_settings(cfg, PROBLEM), PROBLEM, AIRCRAFT,
+                              np.random.default_rng(3), cfg.temperature)  # fmt: skip
+    assert parallel.settings.parallel and not serial.settings.parallel
+    obs = observe(start_state(1.5), 0.3 * np.sin(0.3 * np.arange(7)), TRIM.control(), WIND)
+    for c in (serial, parallel):
+        c.reset(TRIM.control())
+    for _ in range(3):
+        (us, info_s), (up, info_p) = serial.step(obs), parallel.step(obs)
+        info_s.pop("solve_time_s"), info_p.pop("solve_time_s")
+        np.testing.assert_allclose(up, us, rtol=0, atol=1e-12)
+        assert info_p == pytest.approx(info_s, rel=1e-9, abs=1e-12)
+        np.testing.assert_allclose(parallel.nominal, serial.nominal, rtol=0, atol=1e-12)
+
+
 # --- (c) determinism, (d) limits, fallback, config, flight --------------------------------
 
 

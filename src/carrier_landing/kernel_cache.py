@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numba
 
-__all__ = ["cache_dir", "njit", "source_digest"]
+__all__ = ["cache_dir", "compiled_as", "njit", "source_digest"]
 
 _PACKAGE = Path(__file__).resolve().parent
 # Parts of the package that no kernel imports (the import-linter contracts of
@@ -79,3 +79,12 @@ def _decorate(function, options):
         return numba.njit(**options)(function)
     finally:
         numba.config.CACHE_DIR = previous
+
+
+def compiled_as(function, name: str, doc: str, **options):
+    """A cached kernel of ``function`` (one made by a factory, say the same algorithm with
+    another inner loop) under a name of its own: Numba's cache keys a kernel by its
+    function's name and line, which every function a factory makes shares."""
+    function.__name__ = function.__qualname__ = name
+    function.__doc__ = doc
+    return njit(cache=True, **options)(function)

@@ -75,7 +75,7 @@ from carrier_landing.control.capf.types import (
 )
 from carrier_landing.control.problem import project_control
 from carrier_landing.control.sampling import INPUTS_HARD
-from carrier_landing.kernel_cache import njit
+from carrier_landing.kernel_cache import compiled_as, njit
 from carrier_landing.smc import (
     effective_sample_size,
     multinomial_resample,
@@ -249,6 +249,8 @@ def _weigh(s, problem, aircraft, inputs, ws, t, scales, start, stop, padded):
         lw_new[j] = lw[p] - cost * inv_temperature - lanes[PENALTY, j] * inv_two_sigma2
 
 
+_OPTIONS = {"error_model": "numpy", "fastmath": FASTMATH}
+
 # Particles per task of the parallel stage: few tasks, whole SIMD blocks.
 CHUNK = 64
 
@@ -274,13 +276,7 @@ def _stage_serial(s, problem, aircraft, inputs, ws, t, scales):
     forward_stage(s, problem, aircraft, inputs, ws, t, scales, 0, s.num_particles)
 
 
-def _compiled(solve, name: str, doc: str):
-    solve.__name__ = solve.__qualname__ = name  # Numba's cache keys on the name
-    solve.__doc__ = doc
-    return njit(cache=True, error_model="numpy", fastmath=FASTMATH)(solve)
-
-
-capf_kernel = _compiled(
+capf_kernel = compiled_as(
     _algorithm_1(_stage_serial),
     "capf_kernel",
     """One CAPF solve (module docstring), the particles on one core: the control into
@@ -294,12 +290,14 @@ capf_kernel = _compiled(
         workspace: :class:`~carrier_landing.control.capf.types.CapfWorkspace` sized for
             ``settings``.
     """,
+    **_OPTIONS,
 )
-capf_kernel_parallel = _compiled(
+capf_kernel_parallel = compiled_as(
     _algorithm_1(_stage_in_chunks),
     "capf_kernel_parallel",
     """:func:`capf_kernel` with the forward stage in chunks of particles on all cores (the
     controller's choice where ``settings.parallel``).""",
+    **_OPTIONS,
 )
 
 

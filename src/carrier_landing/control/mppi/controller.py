@@ -34,6 +34,7 @@ from carrier_landing.control.mppi.kernel import (
     MppiSettings,
     allocate_mppi_workspace,
     mppi_kernel,
+    mppi_kernel_parallel,
 )
 from carrier_landing.control.problem import input_violation
 from carrier_landing.control.rollout import check_paired_state_barrier, paired_state_barrier_exact
@@ -146,9 +147,10 @@ class MppiController(CompiledCalls):
             noise=np.zeros((2, 1, 2)),
         )
         scratch = self.settings._replace(num_samples=2, horizon=1)
-        mppi_kernel(scratch, p, self.aircraft, inputs, allocate_mppi_workspace(2, 1))
+        kernel = mppi_kernel_parallel if self.settings.parallel else mppi_kernel
+        kernel(scratch, p, self.aircraft, inputs, allocate_mppi_workspace(2, 1))
         # Called without the dispatcher's type resolution of the NamedTuples.
-        self._kernel = entry_point(mppi_kernel, scratch, p, self.aircraft, inputs, self.workspace)
+        self._kernel = entry_point(kernel, scratch, p, self.aircraft, inputs, self.workspace)
 
     def reset(self, initial_control: np.ndarray) -> None:
         """Start a run: the nominal sequence holds ``initial_control`` at every step, so do

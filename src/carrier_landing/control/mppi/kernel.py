@@ -44,7 +44,7 @@ from carrier_landing import vecmath as vm
 from carrier_landing.control.problem import project_control, state_margins
 from carrier_landing.control.rollout import rollout_sequence
 from carrier_landing.control.sampling import INPUTS_HARD
-from carrier_landing.kernel_cache import njit
+from carrier_landing.kernel_cache import compiled_as, njit
 
 # Smoothing filters of the updated sequence (MppiSettings.smoothing).
 SMOOTHING_NONE = 0
@@ -323,10 +323,62 @@ def _rollouts_parallel(s, problem, aircraft, inputs, ws):
         _sample_and_roll(s, problem, aircraft, inputs, ws, k)
 
 
-@njit(cache=True, error_model="numpy")
-def mppi_kernel(settings, problem, aircraft, inputs, workspace):
-    """One MPPI iteration (module docstring): the control into ``workspace.control``, the
-    updated sequence into ``workspace.updated``, the diagnostics into ``workspace.info``.
+def _mppi_iteration(rollouts):
+    """The iteration with the rollouts ``rollouts`` (on one core or on all): one body for
+    both compiled kernels."""
+
+    def iteration(settings, problem, aircraft, inputs, workspace):
+        s, ws = settings, workspace
+        n, h = s.num_samples, s.horizon
+        rollouts(s, problem, aircraft, inputs, ws)
+        ess, min_cost = importance_weights(ws.total_costs, inputs.temperature, ws.weights)
+        info = ws.info
+        info[:] = 0.0
+        info[MPPI_INFO.temperature] = inputs.temperature
+        if ess == 0.0:
+            ws.updated[:] = inputs.nominal
+            ws.control[:] = inputs.last_control
+            info[MPPI_INFO.fallback] = 1.0
+            return
+        weighted_update(
+            inputs.nominal.reshape(2 * h),
+            ws.perturbations.reshape((n, 2 * h)),
+            ws.weights,
+            ws.updated.reshape(2 * h),
+        )
+        if s.smoothing != SMOOTHING_NONE:
+            smooth_sequence(ws.updated, inputs.history, s.smoothing, ws.padded)
+        project_sequence(ws.updated, inputs.last_control, problem)
+        ws.control[0] = ws.updated[0, 0]
+        ws.control[1] = ws.updated[0, 1]
+        best = 0
+        expected = 0.0
+        clipped = 0.0
+        for k in range(n):
+            expected += ws.weights[k] * ws.path_costs[k]
+            clipped += ws.clipped[k]
+            if ws.total_costs[k] == min_cost:
+                best = k
+        worst = -np.inf
+        for t in range(1, h + 1):
+            for g in state_margins(ws.states[best, t], inputs.wind_x, inputs.wind_h, problem):
+                worst = max(worst, g)
+        info[MPPI_INFO.ess] = ess
+        info[MPPI_INFO.min_cost] = min_cost
+        info[MPPI_INFO.expected_cost] = expected
+        info[MPPI_INFO.max_state_margin] = worst
+        info[MPPI_INFO.clipped_fraction] = clipped / (2.0 * n * h)
+        info[MPPI_INFO.temperature] = inputs.temperature
+
+    return iteration
+
+
+mppi_kernel = compiled_as(
+    _mppi_iteration(_rollouts_serial),
+    "mppi_kernel",
+    """One MPPI iteration (module docstring), the samples on one core: the control into
+    ``workspace.control``, the updated sequence into ``workspace.updated``, the diagnostics
+    into ``workspace.info``.
 
     Args:
         settings: :class:`MppiSettings`.
@@ -334,48 +386,13 @@ def mppi_kernel(settings, problem, aircraft, inputs, workspace):
         aircraft: the controller's aircraft model parameters.
         inputs: :class:`MppiInputs` of this iteration.
         workspace: :class:`MppiWorkspace` sized for ``settings``.
-    """
-    s, ws = settings, workspace
-    n, h = s.num_samples, s.horizon
-    if s.parallel:
-        _rollouts_parallel(s, problem, aircraft, inputs, ws)
-    else:
-        _rollouts_serial(s, problem, aircraft, inputs, ws)
-    ess, min_cost = importance_weights(ws.total_costs, inputs.temperature, ws.weights)
-    info = ws.info
-    info[:] = 0.0
-    info[MPPI_INFO.temperature] = inputs.temperature
-    if ess == 0.0:
-        ws.updated[:] = inputs.nominal
-        ws.control[:] = inputs.last_control
-        info[MPPI_INFO.fallback] = 1.0
-        return
-    weighted_update(
-        inputs.nominal.reshape(2 * h),
-        ws.perturbations.reshape((n, 2 * h)),
-        ws.weights,
-        ws.updated.reshape(2 * h),
-    )
-    if s.smoothing != SMOOTHING_NONE:
-        smooth_sequence(ws.updated, inputs.history, s.smoothing, ws.padded)
-    project_sequence(ws.updated, inputs.last_control, problem)
-    ws.control[0] = ws.updated[0, 0]
-    ws.control[1] = ws.updated[0, 1]
-    best = 0
-    expected = 0.0
-    clipped = 0.0
-    for k in range(n):
-        expected += ws.weights[k] * ws.path_costs[k]
-        clipped += ws.clipped[k]
-        if ws.total_costs[k] == min_cost:
-            best = k
-    worst = -np.inf
-    for t in range(1, h + 1):
-        for g in state_margins(ws.states[best, t], inputs.wind_x, inputs.wind_h, problem):
-            worst = max(worst, g)
-    info[MPPI_INFO.ess] = ess
-    info[MPPI_INFO.min_cost] = min_cost
-    info[MPPI_INFO.expected_cost] = expected
-    info[MPPI_INFO.max_state_margin] = worst
-    info[MPPI_INFO.clipped_fraction] = clipped / (2.0 * n * h)
-    info[MPPI_INFO.temperature] = inputs.temperature
+    """,
+    error_model="numpy",
+)
+mppi_kernel_parallel = compiled_as(
+    _mppi_iteration(_rollouts_parallel),
+    "mppi_kernel_parallel",
+    """:func:`mppi_kernel` with the rollouts on all cores (the controller's choice where
+    ``settings.parallel``).""",
+    error_model="numpy",
+)
