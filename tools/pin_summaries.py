@@ -2,9 +2,9 @@
 
 Run once before a change that must not alter results; ``tests/test_pinned.py`` then flies
 the same runs and compares. Each entry is one landing (seed 7) of a built-in controller in
-one wind (:data:`PINS`), its ``summary.json`` without the fields that vary between machines (step times,
-version, the scenario echo), plus the sums of a few logged columns (a cheap fingerprint of
-the whole time series).
+one wind (:data:`PINS`), its ``summary.json`` without the fields that vary between
+machines (step times, version, the scenario echo), plus the sums of a few logged columns
+(a cheap fingerprint of the whole time series).
 """
 
 from __future__ import annotations
