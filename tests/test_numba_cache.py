@@ -23,9 +23,9 @@ PACKAGE = Path(carrier_landing.__file__).resolve().parent
 AIRSPEED = (
     "import numpy as np\n"
     "from carrier_landing.kernel_cache import cache_dir\n"
-    "from carrier_landing.simulation.log import true_airspeed\n"
-    "print(repr(true_airspeed(np.array([0.0, 0.0, 70.0, 3.0, 0.05, 0.0]), -5.0, 1.0)),\n"
-    "      cache_dir())\n"
+    "from carrier_landing.simulation import log\n"
+    "print(repr(log.true_airspeed(np.array([0.0, 0.0, 70.0, 3.0, 0.05, 0.0]), -5.0, 1.0)),\n"
+    "      cache_dir(log.__file__))\n"
 )
 
 
@@ -38,7 +38,8 @@ def _run(root: Path, cache: Path) -> tuple[float, str]:
 
 def test_an_edit_of_a_callee_in_another_file_is_compiled_afresh(tmp_path):
     """The callee's airspeed raised by 1 m/s in the copy: a new process on the same cache
-    folder computes the new airspeed (a stale caller would give the old one)."""
+    computes the new airspeed (a stale caller would give the old one). An edit of a file
+    the kernel does not reach by imports (the campaign's statistics) keeps its folder."""
     root = tmp_path / "tree"
     shutil.copytree(PACKAGE, root / "carrier_landing",
                     ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
@@ -52,3 +53,6 @@ def test_an_edit_of_a_callee_in_another_file_is_compiled_afresh(tmp_path):
     after, folder_after = _run(root, cache)
     assert folder_after != folder_before
     assert after == before + 1.0
+    stats = root / "carrier_landing" / "campaign" / "stats.py"
+    stats.write_text(stats.read_text() + "\n# an edit\n")
+    assert _run(root, cache) == (after, folder_after)

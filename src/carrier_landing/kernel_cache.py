@@ -1,14 +1,17 @@
-"""Where Numba caches the package's kernels: a directory named by a digest of the package.
+"""Where Numba caches the package's kernels: a folder named by a digest of their sources.
 
 Numba's cache (``cache=True``) checks only the modification stamp of a kernel's own file:
 after an edit of another file that the kernel calls into (a model helper, a cost term) it
 would load the machine code compiled before the edit. Every kernel of the package takes
 :func:`njit` from this module instead of Numba's, which decorates it while Numba's public
 ``NUMBA_CACHE_DIR`` setting (``numba.config.CACHE_DIR``) names :func:`cache_dir`: a folder
-of its own for each content of the package's source, under ``$NUMBA_CACHE_DIR`` if the
-user set one, else under the user's cache folder. An edit of any file a kernel may depend
-on gives a new folder, so no kernel can load code compiled from other sources; the setting
-is put back after each decoration, so other Numba users in the process are not affected.
+named by a digest of the kernel's file and of every file of the package that it imports,
+directly or through others (:func:`source_files`: a kernel can only call what its module
+can reach by imports), under ``$NUMBA_CACHE_DIR`` if the user set one, else under the
+user's cache folder. An edit of any of those files gives a new folder, so no kernel loads
+code compiled from other sources, and an edit elsewhere (the command line, a controller's
+Python shell, a test) compiles nothing again. The setting is put back after each
+decoration, so other Numba users in the process are not affected.
 
 Processes that fill one cache at once can still corrupt it (Numba's index file is written
 without a lock, numba/numba#4807): a campaign therefore flies the first steps of each of
@@ -19,6 +22,7 @@ the workers only read the cache; the test suite gives each pytest-xdist worker i
 
 from __future__ import annotations
 
+import ast
 import functools
 import hashlib
 import os
@@ -26,36 +30,81 @@ from pathlib import Path
 
 import numba
 
-__all__ = ["cache_dir", "compiled_as", "njit", "source_digest"]
+__all__ = ["cache_dir", "compiled_as", "njit", "source_files"]
 
 _PACKAGE = Path(__file__).resolve().parent
-# Parts of the package that no kernel imports (the import-linter contracts of
-# ``pyproject.toml`` keep the physics and the loop's kernels from importing them): an edit
-# there compiles nothing again.
-_WITHOUT_KERNELS = ("cli", "config", "campaign", "plots", "gym.py", "output.py",
-                    "example_config.py")  # fmt: skip
+_NAME = _PACKAGE.name
+
+
+def _module_file(dotted: str) -> Path | None:
+    """The file of the package's module ``dotted`` (``carrier_landing.a.b``), if any."""
+    parts = dotted.split(".")[1:]
+    module = _PACKAGE.joinpath(*parts).with_suffix(".py") if parts else None
+    if module is not None and module.is_file():
+        return module
+    package = _PACKAGE.joinpath(*parts, "__init__.py")
+    return package if package.is_file() else None
+
+
+def _imports(tree: ast.AST):
+    """The import statements of ``tree``, outside ``if TYPE_CHECKING:`` blocks."""
+    for node in ast.iter_child_nodes(tree):
+        if isinstance(node, ast.Import | ast.ImportFrom):
+            yield node
+        elif isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            for other in node.orelse:
+                yield from _imports(other)
+        else:
+            yield from _imports(node)
 
 
 @functools.cache
-def source_digest(package: Path = _PACKAGE) -> str:
-    """A digest of the contents of the package's Python files that kernels may depend on
-    (with their paths)."""
-    digest = hashlib.sha256()
-    for path in sorted(package.rglob("*.py")):
-        relative = path.relative_to(package)
-        if relative.parts[0] in _WITHOUT_KERNELS:
+def _imported_files(path: Path) -> frozenset[Path]:
+    """The package's modules whose names ``path`` imports, anywhere in it (a parent
+    package's ``__init__`` runs too, but a kernel reaches only what it names)."""
+    found = set()
+    for node in _imports(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif node.module and not node.level:
+            # ``from m import a``: the submodule ``m.a`` if there is one, else ``m`` itself.
+            names = [
+                f"{node.module}.{a.name}"
+                if _module_file(f"{node.module}.{a.name}")
+                else node.module
+                for a in node.names
+            ]
+        else:
             continue
-        digest.update(relative.as_posix().encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()[:16]
+        for dotted in names:
+            file = _module_file(dotted) if dotted.split(".")[0] == _NAME else None
+            if file is not None:
+                found.add(file)
+    return frozenset(found)
 
 
-def cache_dir() -> str:
-    """The folder of this package's compiled kernels (module docstring)."""
+@functools.cache
+def source_files(path: Path) -> tuple[Path, ...]:
+    """``path`` and every file of the package it imports, directly or through others."""
+    seen, todo = {path}, [path]
+    while todo:
+        for file in _imported_files(todo.pop()):
+            if file not in seen:
+                seen.add(file)
+                todo.append(file)
+    return tuple(sorted(seen))
+
+
+def cache_dir(path: str | Path) -> str:
+    """The cache folder of the kernels defined in the file ``path`` (module docstring)."""
+    digest = hashlib.sha256()
+    for file in source_files(Path(path).resolve()):
+        digest.update(str(file.relative_to(file.anchor)).encode())
+        digest.update(file.read_bytes())
     base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "carrier_landing"
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), _NAME
     )
-    return os.path.join(base, f"kernels-{source_digest()}")
+    return os.path.join(base, f"kernels-{digest.hexdigest()[:16]}")
 
 
 def njit(*args, **options):
@@ -74,7 +123,7 @@ def _decorate(function, options):
     if not options.get("cache"):
         return numba.njit(**options)(function)
     previous = numba.config.CACHE_DIR
-    numba.config.CACHE_DIR = cache_dir()
+    numba.config.CACHE_DIR = cache_dir(function.__code__.co_filename)
     try:
         return numba.njit(**options)(function)
     finally:
