@@ -36,3 +36,35 @@ def still_air_scenario() -> ScenarioConfig:
             "environment.deck.wave_height_m": 0.0,
         },
     )
+
+
+# Files of end-to-end flights, campaigns, Dask clusters, the command line and the gradient
+# baselines: ``make test`` runs them, ``make test-quick`` (``-m "not slow"``) leaves them out.
+SLOW_FILES = frozenset(
+    {
+        "test_acls.py",
+        "test_campaign.py",
+        "test_cli.py",
+        "test_cluster.py",
+        "test_comparison_benchmark.py",
+        "test_controller_interface.py",
+        "test_docs_api.py",
+        "test_examples.py",
+        "test_gradient_nmpc.py",
+        "test_gym.py",
+        "test_model_parity.py",
+        "test_numba_cache.py",
+        "test_oracle.py",
+        "test_pinned.py",
+        "test_report_page.py",
+        "test_robustness.py",
+        "test_store.py",
+        "test_waveoff.py",
+    }
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.path.name in SLOW_FILES:
+            item.add_marker(pytest.mark.slow)

@@ -36,16 +36,12 @@ If every weight is zero or non-finite the kernel returns the last control and se
 
 How the stage runs: lines 5-8 work on ``workspace.lanes``, one row per quantity (the state,
 the move, the parent's move, the cost, the penalty) and one column per particle, in passes
-that LLVM compiles to SIMD code (four particles an instruction with AVX2). The model's and
-the barrier's maths is :mod:`carrier_landing.vecmath`'s branch-free functions (the pip
-build of Numba calls the C library for ``exp``, ``sin``, ``cos`` and ``atan2``, which stops
-the vectoriser). The step's cost and penalty are those of
-:func:`~carrier_landing.control.rollout.stage_cost_penalty`, the horizon step MPPI's rollouts
-use too, summed pass by pass (:mod:`.lanes`). With ``settings.parallel`` the same stage
-runs in chunks of particles on all cores (:func:`_stage_in_chunks`, in
-:func:`capf_kernel_parallel`: the same body, :func:`_algorithm_1`, with the other stage).
-The kernels are compiled with :data:`~carrier_landing.vecmath.FASTMATH` (no ``nnan`` /
-``ninf``, so the ``isfinite`` checks hold).
+that LLVM compiles to SIMD code (four particles an instruction with AVX2), with
+:mod:`carrier_landing.vecmath`'s branch-free maths. The cost and penalty are those of
+:func:`~carrier_landing.control.rollout.stage_cost_penalty` (MPPI's too), summed pass by
+pass (:mod:`.lanes`). :func:`capf_kernel_parallel` is the same body (:func:`_algorithm_1`)
+with the stage in chunks of particles on all cores. Both are compiled with
+:data:`~carrier_landing.vecmath.FASTMATH` (no ``nnan`` / ``ninf``: ``isfinite`` holds).
 """
 
 from __future__ import annotations
@@ -270,10 +266,16 @@ def _stage_in_chunks(s, problem, aircraft, inputs, ws, t, scales):
         _forward_stage_call(s, problem, aircraft, inputs, ws, t, scales, start, stop)
 
 
+# The two kernels' stages: plain functions (a factory-made kernel is cached under a digest
+# of what it closes over, which must be the same in every process).
 @register_jitable(**INLINE_OPTIONS)
 def _stage_serial(s, problem, aircraft, inputs, ws, t, scales):
-    """:func:`forward_stage` over every particle, on one core."""
     forward_stage(s, problem, aircraft, inputs, ws, t, scales, 0, s.num_particles)
+
+
+@register_jitable(**INLINE_OPTIONS)
+def _stage_parallel(s, problem, aircraft, inputs, ws, t, scales):
+    _stage_in_chunks(s, problem, aircraft, inputs, ws, t, scales)
 
 
 capf_kernel = compiled_as(
@@ -293,7 +295,7 @@ capf_kernel = compiled_as(
     **_OPTIONS,
 )
 capf_kernel_parallel = compiled_as(
-    _algorithm_1(_stage_in_chunks),
+    _algorithm_1(_stage_parallel),
     "capf_kernel_parallel",
     """:func:`capf_kernel` with the forward stage in chunks of particles on all cores (the
     controller's choice where ``settings.parallel``).""",

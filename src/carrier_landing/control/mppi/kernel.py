@@ -323,6 +323,18 @@ def _rollouts_parallel(s, problem, aircraft, inputs, ws):
         _sample_and_roll(s, problem, aircraft, inputs, ws, k)
 
 
+# The rollouts the two kernels are made with: plain functions (a kernel made by a factory is
+# cached under a digest of what it closes over, which must not change between processes).
+@register_jitable
+def _on_one_core(s, problem, aircraft, inputs, ws):
+    _rollouts_serial(s, problem, aircraft, inputs, ws)
+
+
+@register_jitable
+def _on_all_cores(s, problem, aircraft, inputs, ws):
+    _rollouts_parallel(s, problem, aircraft, inputs, ws)
+
+
 def _mppi_iteration(rollouts):
     """The iteration with the rollouts ``rollouts`` (on one core or on all): one body for
     both compiled kernels."""
@@ -374,7 +386,7 @@ def _mppi_iteration(rollouts):
 
 
 mppi_kernel = compiled_as(
-    _mppi_iteration(_rollouts_serial),
+    _mppi_iteration(_on_one_core),
     "mppi_kernel",
     """One MPPI iteration (module docstring), the samples on one core: the control into
     ``workspace.control``, the updated sequence into ``workspace.updated``, the diagnostics
@@ -390,7 +402,7 @@ mppi_kernel = compiled_as(
     error_model="numpy",
 )
 mppi_kernel_parallel = compiled_as(
-    _mppi_iteration(_rollouts_parallel),
+    _mppi_iteration(_on_all_cores),
     "mppi_kernel_parallel",
     """:func:`mppi_kernel` with the rollouts on all cores (the controller's choice where
     ``settings.parallel``).""",
