@@ -27,14 +27,13 @@ import numpy as np
 
 from carrier_landing.compiled import CompiledCalls, entry_point
 from carrier_landing.control.interface import ControllerSetup, Observation, copy_observation
-from carrier_landing.control.mppi.kernel import (
+from carrier_landing.control.mppi.kernel import mppi_kernel, mppi_kernel_parallel
+from carrier_landing.control.mppi.types import (
     MPPI_INFO_NAMES,
     SMOOTHINGS,
     MppiInputs,
     MppiSettings,
     allocate_mppi_workspace,
-    mppi_kernel,
-    mppi_kernel_parallel,
 )
 from carrier_landing.control.problem import input_violation
 from carrier_landing.control.rollout import check_paired_state_barrier, paired_state_barrier_exact
