@@ -26,7 +26,7 @@ test: $(VENV)/.installed
 test-quick: $(VENV)/.installed
 	$(BIN)/python -m pytest -q -n 2 --dist loadfile -m "not slow"
 
-# Mutation testing (not part of `make test`; hours for every module): MODULES=control/smc.py
+# Mutation testing (not part of `make test`; hours for every module): MODULES=smc.py
 mutation: $(VENV)/.installed
 	$(BIN)/python -m pip install --quiet -e ".[test,mutation]"
 	$(BIN)/python tools/mutation.py $(MODULES)

@@ -20,12 +20,17 @@ import numpy as np
 import carrier_landing as cl
 from carrier_landing import compiled
 
+ENTRY_POINT = compiled.entry_point
+
 
 def _modules_with_entry_points() -> list:
+    """The package's modules that call ``entry_point`` (imported by name)."""
     return [
         m
         for name, m in sorted(sys.modules.items())
-        if name.startswith("carrier_landing") and getattr(m, "entry_point", None) is not None
+        if name.startswith("carrier_landing.")
+        and getattr(m, "entry_point", None) is ENTRY_POINT
+        and m is not compiled
     ]
 
 
@@ -53,12 +58,12 @@ def main() -> None:
     times = {"entry points": [], "dispatchers": []}
     for r in range(args.rounds):
         seeds = range(1 + r * args.landings, 1 + (r + 1) * args.landings)
-        for label, call in (("entry points", compiled.entry_point), ("dispatchers", _dispatcher)):
+        for label, call in (("entry points", ENTRY_POINT), ("dispatchers", _dispatcher)):
             for m in modules:
                 m.entry_point = call
             times[label] += _fly(scenario, seeds)
     for m in modules:
-        m.entry_point = compiled.entry_point
+        m.entry_point = ENTRY_POINT
     med = {k: float(np.median(v)) * 1e3 for k, v in times.items()}
     print(f"capf-improved landings, moderate wind, {args.rounds} x {args.landings} each")
     for label, ms in med.items():

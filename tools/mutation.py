@@ -21,8 +21,9 @@ Usage::
 
 Results: ``results/mutation/<module>.sqlite`` (cosmic-ray sessions, resumable: re-running
 continues where it stopped) and ``results/mutation/summary.md`` (score per module and every
-surviving mutant with its diff). ``docs/testing.md`` argues each surviving mutant that is
-equivalent; lines marked ``# pragma: no mutate`` (whole lines: use sparingly) are skipped.
+surviving mutant with its diff), where each survivor is read and argued equivalent or
+given a test; lines marked ``# pragma: no mutate`` (whole lines: use sparingly) are
+skipped.
 """
 
 from __future__ import annotations
