@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import carrier_landing
+from carrier_landing.kernel_cache import source_files
 
 PACKAGE = Path(carrier_landing.__file__).resolve().parent
 
@@ -56,3 +57,53 @@ def test_an_edit_of_a_callee_in_another_file_is_compiled_afresh(tmp_path):
     stats = root / "carrier_landing" / "campaign" / "stats.py"
     stats.write_text(stats.read_text() + "\n# an edit\n")
     assert _run(root, cache) == (after, folder_after)
+
+
+def test_a_kernels_folder_follows_every_file_it_reaches_by_imports():
+    """The CAPF kernel reaches the model through the integrator and vecmath through the
+    model (files two and three imports away) and never the controller's Python shell, the
+    command line or the configuration."""
+    files = {f.relative_to(PACKAGE).as_posix() for f in source_files(
+        PACKAGE / "control" / "capf" / "kernel.py")}  # fmt: skip
+    assert {
+        "aircraft/integrate.py",
+        "aircraft/model.py",
+        "vecmath.py",
+        "smc.py",
+        "control/capf/lanes.py",
+        "control/problem.py",
+        "guidance/glide_slope.py",
+    } <= files
+    assert not any(f.startswith(("cli/", "config/", "campaign/")) for f in files)
+    assert "control/capf/controller.py" not in files
+
+
+# A campaign's client flies the first two steps of each setting (``warm_up``) before its
+# workers start, so that the workers only read the cache: no kernel may be first called
+# later in a landing. In a fresh process (no kernel typed yet by other tests).
+WARM_UP_COVERS = """
+import sys
+from numba.core.registry import CPUDispatcher
+from carrier_landing.config import named_scenario
+from carrier_landing.simulation.loop import fly, warm_up
+from carrier_landing.simulation.setup import build_run
+
+def signatures():
+    return {f"{n}.{a}": len(v.signatures) for n, m in list(sys.modules.items())
+            if n.startswith("carrier_landing.") for a, v in vars(m).items()
+            if isinstance(v, CPUDispatcher)}
+
+late = []
+for scenario, controller in (("realistic", "capf-improved"), ("paper", "mppi")):
+    warm_up(build_run(named_scenario(scenario), 1, controller))
+    before = signatures()
+    fly(build_run(named_scenario(scenario), 2, controller))
+    late += [k for k, n in signatures().items() if n > before.get(k, 0)]
+print(late)
+"""
+
+
+def test_the_campaign_warm_up_reaches_every_kernel_of_a_landing():
+    out = subprocess.run([sys.executable, "-c", WARM_UP_COVERS], check=True,
+                         capture_output=True, text=True).stdout  # fmt: skip
+    assert out.strip() == "[]", out

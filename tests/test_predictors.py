@@ -11,6 +11,7 @@ import pytest
 from scipy.linalg import solve_discrete_are
 
 from carrier_landing.environment.deck import DeckHeaveModel, LinearDeckModel, simulate_deck
+from carrier_landing.guidance import predictors
 from carrier_landing.guidance.predictors import (
     AutoregressiveDeckPredictor,
     KalmanDeckPredictor,
@@ -292,10 +293,6 @@ def test_a_series_of_updates_is_the_updates_one_by_one(method):
     series.update_series(obs)
     steps = 40
     np.testing.assert_array_equal(series.predict(steps), one.predict(steps))
-    if method == "pf":
-        np.testing.assert_array_equal(series.particles, one.particles)
-        np.testing.assert_array_equal(series.weights, one.weights)
-        assert series.rng.random() == one.rng.random()  # the streams stand at the same draw
 
 
 def _pf(seed=21, n=200):
@@ -458,15 +455,22 @@ def test_particle_filter_without_a_finite_likelihood_weights_the_particles_equal
     assert np.all(np.isfinite(pf.particles))
 
 
-def test_a_series_is_the_updates_one_by_one_on_its_block_of_draws():
-    """The pre-roll (``update_series``) draws the series' propagation noise in one block,
-    then its resampling uniforms, and applies the bootstrap update to each observation in
-    turn: where single updates given those numbers leave the filter."""
+@pytest.mark.parametrize("block", [None, 25])
+def test_a_series_is_the_updates_one_by_one_on_its_block_of_draws(block, monkeypatch):
+    """The pre-roll (``update_series``) draws a block's propagation noise in one call, then
+    its resampling uniforms, and applies the bootstrap update to each observation in turn:
+    where single updates given those numbers leave the filter. 60 updates in one block, or
+    in blocks of 25, 25 and 10 (a series too long for one block)."""
     series, one = _pf(n=100), _pf(n=100)
+    if block is not None:
+        monkeypatch.setattr(predictors, "SERIES_BLOCK_VALUES", block * series._noise.size)
     observations = 0.5 * np.sin(0.1 * np.arange(60))
     twin = copy.deepcopy(series.rng)
-    noise = twin.standard_normal((60, *one.particles.shape))
-    uniforms = twin.random(60)
+    noise, uniforms = [], []
+    for size in [60] if block is None else [25, 25, 10]:
+        noise.append(twin.standard_normal((size, *one.particles.shape)))
+        uniforms.append(twin.random(size))
+    noise, uniforms = np.concatenate(noise), np.concatenate(uniforms)
     series.update_series(observations)
     for k, z in enumerate(observations):
         one._update(one.particles, one.log_weights, one.weights, one.a_d, one.l_d,

@@ -4,10 +4,10 @@ cosmic-ray edits a module on disk, runs a test command and restores the file, on
 mutant. This script runs it on a *copy* of the working tree (so a mutant never leaks into
 the tree you work in), with the copy's ``src`` first on ``PYTHONPATH`` and a Numba cache
 of its own (one copy per module, so that modules can be mutated in parallel processes).
-Numba checks only a kernel's own file for changes, and kernels inline code from other
-modules (``register_jitable``), so before each mutant's tests the cache entries of the
-mutated module *and of every module that imports it* are deleted; otherwise a mutant of,
-say, ``smc.py`` would silently run the old code compiled into ``capf.py``.
+A mutant changes the cache folder of every kernel that imports the mutated module
+(``carrier_landing.kernel_cache``), so it is compiled afresh; the cache entries of the
+mutated module and of every module that imports it are deleted before each mutant all the
+same, so that the copy's cache does not keep a folder per mutant.
 
 Each module runs only the tests that pin it (``MODULES`` below), with ``-x`` so that a
 killed mutant stops at its first failing test.
@@ -54,6 +54,9 @@ MODULES: dict[str, list[str]] = {
     "control/capf/controller.py": CAPF_TESTS,
     "control/capf/kernel.py": CAPF_TESTS,
     "control/capf/lanes.py": ["tests/test_capf_lanes.py", *CAPF_TESTS],
+    "control/mppi/kernel.py": ["tests/test_mppi.py"],
+    "vecmath.py": ["tests/test_vecmath.py"],
+    "guidance/deck_filter.py": ["tests/test_predictors.py"],
     "kernel_cache.py": ["tests/test_numba_cache.py"],
     "simulation/touchdown.py": ["tests/test_statuses.py"],
     "simulation/metrics.py": ["tests/test_loads.py", "tests/test_closed_loop.py"],

@@ -46,16 +46,28 @@ def _module_file(dotted: str) -> Path | None:
     return package if package.is_file() else None
 
 
-def _imports(tree: ast.AST):
-    """The import statements of ``tree``, outside ``if TYPE_CHECKING:`` blocks."""
-    for node in ast.iter_child_nodes(tree):
+def _imports(nodes):
+    """The import statements among ``nodes`` and their children, outside the body of
+    ``if TYPE_CHECKING:`` (its ``else`` counts)."""
+    for node in nodes:
         if isinstance(node, ast.Import | ast.ImportFrom):
             yield node
         elif isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
-            for other in node.orelse:
-                yield from _imports(other)
+            yield from _imports(node.orelse)
         else:
-            yield from _imports(node)
+            yield from _imports(ast.iter_child_nodes(node))
+
+
+def _absolute(node: ast.ImportFrom, path: Path) -> str | None:
+    """The absolute module name of ``from ... import`` in the file ``path``."""
+    if not node.level:
+        return node.module
+    try:
+        parts = [_NAME, *path.relative_to(_PACKAGE).parent.parts]
+    except ValueError:  # a relative import outside the package
+        return None
+    base = parts[: len(parts) - node.level + 1]
+    return ".".join(base + ([node.module] if node.module else []))
 
 
 @functools.cache
@@ -63,15 +75,13 @@ def _imported_files(path: Path) -> frozenset[Path]:
     """The package's modules whose names ``path`` imports, anywhere in it (a parent
     package's ``__init__`` runs too, but a kernel reaches only what it names)."""
     found = set()
-    for node in _imports(ast.parse(path.read_text(), str(path))):
+    for node in _imports([ast.parse(path.read_text(), str(path))]):
         if isinstance(node, ast.Import):
             names = [a.name for a in node.names]
-        elif node.module and not node.level:
+        elif (module := _absolute(node, path)) is not None:
             # ``from m import a``: the submodule ``m.a`` if there is one, else ``m`` itself.
             names = [
-                f"{node.module}.{a.name}"
-                if _module_file(f"{node.module}.{a.name}")
-                else node.module
+                f"{module}.{a.name}" if _module_file(f"{module}.{a.name}") else module
                 for a in node.names
             ]
         else:

@@ -35,6 +35,8 @@ from carrier_landing.guidance.deck_filter import (
 )
 
 PredictorModel = DeckHeaveModel | LinearDeckModel
+# The pre-roll's noise is drawn in blocks of at most this many values (16 MB).
+SERIES_BLOCK_VALUES = 2_000_000
 
 
 class _Predictor:
@@ -135,26 +137,17 @@ class ParticleDeckPredictor(CompiledCalls, _Predictor):
                      self._noise, z, variance, self.rng.random(), self._idx, self._tmp)  # fmt: skip
 
     def update_series(self, observations: np.ndarray) -> None:
-        """:meth:`update` with each of ``observations`` in turn, in one compiled loop: the
-        series' propagation noise is drawn first, in one call, then its resampling
-        uniforms."""
+        """:meth:`update` with each of ``observations`` in turn, in compiled loops over
+        blocks of updates (one block for the default pre-roll): each block's propagation
+        noise is drawn first, in one call, then its resampling uniforms."""
         observations = np.ascontiguousarray(observations, dtype=float)
-        k = observations.shape[0]
-        noise = self.rng.standard_normal((k, *self._noise.shape))
-        uniforms = self.rng.random(k)
-        pf_series(
-            self.particles,
-            self.log_weights,
-            self.weights,
-            self.a_d,
-            self.l_d,
-            noise,
-            observations,
-            self.obs_var,
-            uniforms,
-            self._idx,
-            self._tmp,
-        )
+        block = max(1, SERIES_BLOCK_VALUES // self._noise.size)
+        for start in range(0, observations.shape[0], block):
+            chunk = observations[start : start + block]
+            noise = self.rng.standard_normal((chunk.shape[0], *self._noise.shape))
+            uniforms = self.rng.random(chunk.shape[0])
+            pf_series(self.particles, self.log_weights, self.weights, self.a_d, self.l_d,
+                      noise, chunk, self.obs_var, uniforms, self._idx, self._tmp)  # fmt: skip
 
     @property
     def mean(self) -> np.ndarray:

@@ -56,6 +56,7 @@ from carrier_landing.control.capf.ffbsm import ffbsm_backward_step
 from carrier_landing.control.capf.lanes import (
     CONTROL,
     COST,
+    LANE_BLOCK,
     PENALTY,
     PREVIOUS,
     cost_and_penalty,
@@ -247,18 +248,17 @@ def _weigh(s, problem, aircraft, inputs, ws, t, scales, start, stop, padded):
 
 _OPTIONS = {"error_model": "numpy", "fastmath": FASTMATH}
 
-# Particles per task of the parallel stage: few tasks, whole SIMD blocks.
+# Particles per task of the parallel stage, and the stage compiled apart for it: whole
+# SIMD blocks, so that a chunk's padding columns never reach the next chunk's particles.
 CHUNK = 64
-
-# The stage compiled as a function of its own, for the parallel chunks.
+assert CHUNK % LANE_BLOCK == 0
 _forward_stage_call = njit(error_model="numpy", fastmath=FASTMATH)(forward_stage)
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)
 def _stage_in_chunks(s, problem, aircraft, inputs, ws, t, scales):
-    """:func:`forward_stage` in chunks of :data:`CHUNK` particles on all cores (the same
-    arithmetic per particle; the serial stage is compiled into the kernel, so the two may
-    fuse a multiply-add differently: round-off apart, not always bit for bit)."""
+    """:func:`forward_stage` in chunks of :data:`CHUNK` particles on all cores (round-off
+    apart from the serial stage, which fast-math may fuse differently)."""
     n = s.num_particles
     for c in prange((n + CHUNK - 1) // CHUNK):
         start = c * CHUNK
