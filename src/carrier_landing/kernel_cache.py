@@ -130,10 +130,12 @@ def njit(*args, **options):
 
 
 def _decorate(function, options):
-    if not options.get("cache"):
+    source = function.__code__.co_filename
+    if not options.get("cache") or not os.path.isfile(source):
+        # Without a source file (an interactive session) Numba itself declines to cache.
         return numba.njit(**options)(function)
     previous = numba.config.CACHE_DIR
-    numba.config.CACHE_DIR = cache_dir(function.__code__.co_filename)
+    numba.config.CACHE_DIR = cache_dir(source)
     try:
         return numba.njit(**options)(function)
     finally:
