@@ -105,16 +105,23 @@ def source_files(path: Path) -> tuple[Path, ...]:
     return tuple(sorted(seen))
 
 
-def cache_dir(path: str | Path) -> str:
-    """The cache folder of the kernels defined in the file ``path`` (module docstring)."""
+@functools.cache
+def _sources_digest(path: Path) -> str:
+    """A digest of :func:`source_files` of ``path``, their paths and contents (read once a
+    process: every kernel of a file shares it)."""
     digest = hashlib.sha256()
-    for file in source_files(Path(path).resolve()):
+    for file in source_files(path):
         digest.update(str(file.relative_to(file.anchor)).encode())
         digest.update(file.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def cache_dir(path: str | Path) -> str:
+    """The cache folder of the kernels defined in the file ``path`` (module docstring)."""
     base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), _NAME
     )
-    return os.path.join(base, f"kernels-{digest.hexdigest()[:16]}")
+    return os.path.join(base, f"kernels-{_sources_digest(Path(path).resolve())}")
 
 
 def njit(*args, **options):
