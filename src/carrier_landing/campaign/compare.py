@@ -164,11 +164,13 @@ def sees(runs: pd.DataFrame) -> str | float:
         return "?" if value is None or value != value else (yes if value else no)
 
     preview = r["sees_preview_s"]
+    deck = r.get("sees_deck")
+    deck = deck if isinstance(deck, str) else ""
     return " · ".join(
         [
             f"{r['sees_state']} state",
             f"{r['sees_wind']} wind",
-            f"{preview:g} s preview",
+            f"{preview:g} s of {deck} deck" if deck else f"{preview:g} s preview",
             flag(r["sees_actuator_model"], "lags modelled", "no lag model"),
             flag(r["sees_integral"], "integral", "no integral"),
         ]

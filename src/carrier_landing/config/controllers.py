@@ -228,6 +228,16 @@ class LqrConfig(_Strict):
     )
 
 
+class LqrBoundConfig(LqrConfig):
+    """The ``lqr-bound`` (``carrier_landing.control.linear.lqr_bound``; ``docs/comparison.md``):
+    the ``lqr`` given the parts of the truth named here. Non-causal: a bound, never a
+    competitor. Every switch off: the causal ``lqr``."""
+
+    true_state: bool = Field(True, description="feed back the true state (not the measured)")
+    true_deck: bool = Field(True, description="the true deck term now and over the preview")
+    true_wind: bool = Field(True, description="the true wind now and over the preview")
+
+
 # A controller name: built in (carrier_landing.control.registry), an installed entry point
 # or an import path "module:Factory" (resolved when a run is built).
 ControllerKind = str
@@ -250,6 +260,10 @@ class ControllerConfig(_Strict):
     )
     lqr: LqrConfig = Field(
         default_factory=LqrConfig, description="the LQI baseline (docs/baselines.md)"
+    )
+    lqr_bound: LqrBoundConfig = Field(
+        default_factory=LqrBoundConfig,
+        description="the LQI given chosen parts of the truth, a bound (docs/comparison.md)",
     )
     mppi: MppiConfig = Field(
         default_factory=MppiConfig, description="the MPPI baseline (docs/mppi.md)"

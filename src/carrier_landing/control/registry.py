@@ -38,11 +38,12 @@ BUILTIN_CONTROLLERS: dict[str, tuple[str, str]] = {
     "acls-pid": ("carrier_landing.control.linear:build_acls", "acls"),
     "lqr": ("carrier_landing.control.linear:build_lqr", "lqr"),
     "oracle": ("carrier_landing.control.gradient:build_oracle", "oracle"),
+    "lqr-bound": ("carrier_landing.control.linear:build_lqr_bound", "lqr_bound"),
 }
 CONTROLLER_KINDS = tuple(BUILTIN_CONTROLLERS)
 # Non-causal controllers: given the true future (ControllerSetup.truth), they bound what
 # prediction is worth and are never competitors (docs/oracle.md); reports label them so.
-NON_CAUSAL_CONTROLLERS = frozenset({"oracle"})
+NON_CAUSAL_CONTROLLERS = frozenset({"oracle", "lqr-bound"})
 # Section of [controller] that a user's controller receives as its settings.
 USER_SETTINGS_SECTION = "options"
 

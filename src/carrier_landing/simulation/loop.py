@@ -29,7 +29,12 @@ from carrier_landing.control.interface import Observation, frozen
 from carrier_landing.guidance.deck_compensation import compensation_weights
 from carrier_landing.simulation.actuators import actuator_substeps, limit_command
 from carrier_landing.simulation.log import StepLog, Truth, observe_truth, true_air_data
-from carrier_landing.simulation.metrics import carrier_metrics, landing_metrics, load_metrics
+from carrier_landing.simulation.metrics import (
+    carrier_metrics,
+    landing_metrics,
+    load_metrics,
+    tracking_cost,
+)
 from carrier_landing.simulation.schema import SUMMARY_KEYS, Status
 from carrier_landing.simulation.setup import Run, build_run
 from carrier_landing.simulation.touchdown import TouchdownMonitor
@@ -328,6 +333,7 @@ def _summary(run: Run, status: Status, data, touchdown, solve_times, count: _Cou
         "status": str(status),
         **landing_metrics(data, touchdown, solve_times, run.final_window_s),
         "loads": load_metrics(data, run.dt_s),
+        "tracking_cost": tracking_cost(data, run.problem),
         **carrier_metrics(status, touchdown, run.environment.ship, count.waveoff_step is not None),
         "information": information(run),
         **run.labels,
@@ -350,11 +356,18 @@ def information(run: Run) -> dict:
     what its design knows (``Controller.knowledge``; ``None`` where it does not say)."""
     truth = run.truth_preview is not None
     knowledge = getattr(run.controller, "knowledge", None)
+    # A bound that reads only parts of the truth names them (lqr-bound's ``truths``).
+    truths = getattr(run.controller, "truths", None) if truth else None
+    state_true = truth if truths is None else truths.state
+    wind_true = truth if truths is None else truths.wind
     return {
-        "state": "true" if truth else ("estimated" if run.estimator is not None else "measured"),
+        "state": "true"
+        if state_true
+        else ("estimated" if run.estimator is not None else "measured"),
         "wind": "none"
         if knowledge is not None and not knowledge.uses_wind
-        else ("true" if truth else run.sensors.wind_mode),
+        else ("true" if wind_true else run.sensors.wind_mode),
+        "deck": "true" if (truth if truths is None else truths.deck) else "predicted",
         "preview_s": run.controller.horizon * run.dt_s,
         "actuator_model": None if knowledge is None else bool(knowledge.actuator_model),
         "integral": None if knowledge is None else bool(knowledge.integral),

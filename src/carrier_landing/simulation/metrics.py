@@ -9,6 +9,12 @@
   fraction of the elevator's power above 2 Hz, RMS elevator rate and pitch acceleration;
 * the carrier's count (:func:`carrier_metrics`): the outcome of the pass, the wire caught
   and the hook-to-ramp clearance;
+* ``tracking_cost``: the shared NMPC problem's stage cost
+  (:func:`~carrier_landing.control.problem.stage_cost_and_margins`: height, speed and
+  flight-path errors, pitch rate, control and its increments, with the scenario's weights)
+  evaluated on the true flight, the true deck and wind and the commands, mean per control
+  step: the one objective every controller is asked to minimise, and the benchmark's score
+  of a flight beside its carrier outcome (``docs/comparison.md``);
 * hard-constraint violation (the inputs, Eqs. 13-14) and soft violation (the largest
   normalised state margin, Eqs. 15-21) over the run; control total variation; step times.
 """
@@ -21,7 +27,10 @@ import numpy as np
 import pandas as pd
 from scipy.signal import periodogram
 
+from carrier_landing.aircraft.state import STATE_NAMES
+from carrier_landing.control.problem import stage_cost_and_margins
 from carrier_landing.environment.ship import ShipGeometry, wire_engaged
+from carrier_landing.kernel_cache import njit
 from carrier_landing.simulation.schema import Outcome, Status
 
 
@@ -90,6 +99,29 @@ def load_metrics(data: pd.DataFrame, dt_s: float) -> dict[str, float | None]:
         "elevator_rate_rms_radps": _num(np.sqrt(np.nanmean(rate**2))) if rate.size else None,
         "pitch_accel_rms_radps2": _num(np.sqrt(np.nanmean(q_dot**2))) if q_dot.size else None,
     }
+
+
+@njit(cache=True)
+def _stage_costs(states, commands, deck_m, wind, problem):
+    """Stage cost of each step: the state reached (row ``k + 1``) with command ``k`` after
+    command ``k - 1`` (the first command after itself: no increment)."""
+    out = np.empty(states.shape[0] - 1)
+    for k in range(out.size):
+        previous = commands[k - 1] if k > 0 else commands[0]
+        out[k] = stage_cost_and_margins(states[k + 1], commands[k], previous, deck_m[k + 1],
+                                        wind[k + 1, 0], wind[k + 1, 1], problem)[0]  # fmt: skip
+    return out
+
+
+def tracking_cost(data: pd.DataFrame, problem) -> float | None:
+    """The mean stage cost of the flight (module docstring); ``None`` below two steps."""
+    if len(data) < 2:
+        return None
+    states = np.ascontiguousarray(data[list(STATE_NAMES)].to_numpy(float))
+    commands = np.ascontiguousarray(data[["delta_e_cmd_rad", "delta_t_cmd"]].to_numpy(float))
+    wind = np.ascontiguousarray(data[["wind_x_mps", "wind_h_mps"]].to_numpy(float))
+    deck = np.ascontiguousarray(data["deck_heave_m"].to_numpy(float))
+    return _num(np.mean(_stage_costs(states, commands, deck, wind, problem)))
 
 
 def landing_metrics(data: pd.DataFrame, touchdown, solve_times_s: np.ndarray, window_s: float):

@@ -55,6 +55,7 @@ SUMMARY_FIELDS: tuple[tuple[str, Any], ...] = (
     ("vertical_miss_m", float),
     ("touchdown_dispersion_m", float),
     ("rmse_m", float),
+    ("tracking_cost", float),  # the shared problem's stage cost on the true flight, mean
     ("sink_rate_mps", float),
     ("hard_constraint_violation", float),
     ("soft_constraint_violation", float),
@@ -113,6 +114,7 @@ SUMMARY_FIELDS: tuple[tuple[str, Any], ...] = (
         {
             "state": ("sees_state", str),
             "wind": ("sees_wind", str),
+            "deck": ("sees_deck", str),
             "preview_s": ("sees_preview_s", float),
             "actuator_model": ("sees_actuator_model", bool),
             "integral": ("sees_integral", bool),

@@ -257,7 +257,11 @@ class Lqr:
              [self._integral], last]
         )  # fmt: skip
 
-    def step(self, observation: Observation) -> tuple[np.ndarray, dict[str, float]]:
+    def step(
+        self, observation: Observation, feedforward: np.ndarray | None = None
+    ) -> tuple[np.ndarray, dict[str, float]]:
+        """The command for ``observation``; ``feedforward``, a command (minus trim) from a
+        disturbance the design does not see, is subtracted (``lqr-bound``'s wind preview)."""
         d, p, dt = self.design, self.problem, self.dt_s
         x = self.state(observation)
         # d_deck,j = -(z_{j+1} - z_j) / dt over the preview; the rest of d held.
@@ -267,6 +271,8 @@ class Lqr:
         if d.spec.wind_feedforward:
             held += observation.wind_h_mps + p.tan_gamma_ref * observation.wind_x_mps
         v = -d.k @ x - preview - d.k_inf * held
+        if feedforward is not None:
+            v = v - feedforward
         command = self._trim_control + v
         limited = np.array(project_control(command[0], command[1], *observation.last_control, p))
         lags = self._lag_rows
