@@ -55,8 +55,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--seed", type=int, default=2024)
     parser.add_argument("--short", type=int, default=8, help="preview steps, horizon off")
     parser.add_argument("--long", type=int, default=50, help="preview steps, horizon on")
-    parser.add_argument("--controllers", default="capf-improved,mppi",
-                        help="causal controllers flown beside the factorial ('' for none)")
+    parser.add_argument(
+        "--controllers",
+        default="capf-improved,mppi",
+        help="causal controllers flown beside the factorial ('' for none)",
+    )
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default="results/bound_factorial")
     return parser.parse_args(argv)  # fmt: skip

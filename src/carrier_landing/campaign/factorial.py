@@ -32,6 +32,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 Cell = frozenset  # the factors switched on
+Values = Mapping[Cell, np.ndarray]  # cell -> the metric of each run, run i paired
 
 
 def cells(factors: Sequence[str]) -> list[Cell]:
@@ -42,7 +43,7 @@ def cells(factors: Sequence[str]) -> list[Cell]:
     return [frozenset(c) for r in range(len(names) + 1) for c in itertools.combinations(names, r)]
 
 
-def _check(values: Mapping[Cell, np.ndarray], factors: Sequence[str]) -> int:
+def _check(values: Values, factors: Sequence[str]) -> int:
     missing = [sorted(c) for c in cells(factors) if c not in values]
     if missing:
         raise ValueError(f"the factorial needs every cell; missing {missing}")
@@ -52,7 +53,7 @@ def _check(values: Mapping[Cell, np.ndarray], factors: Sequence[str]) -> int:
     return len(factors)
 
 
-def main_effects(values: Mapping[Cell, np.ndarray], factors: Sequence[str]) -> dict[str, np.ndarray]:
+def main_effects(values: Values, factors: Sequence[str]) -> dict[str, np.ndarray]:
     """Per run, each factor's main effect as a gain ``y(S) - y(S + f)`` (module docstring).
 
     Args:
@@ -69,7 +70,7 @@ def main_effects(values: Mapping[Cell, np.ndarray], factors: Sequence[str]) -> d
     return out
 
 
-def shapley_parts(values: Mapping[Cell, np.ndarray], factors: Sequence[str]) -> dict[str, np.ndarray]:
+def shapley_parts(values: Values, factors: Sequence[str]) -> dict[str, np.ndarray]:
     """Per run, each factor's Shapley part of the gap ``y(none) - y(all)`` (module
     docstring); the parts of a run add up to its gap."""
     k = _check(values, factors)
@@ -80,6 +81,7 @@ def shapley_parts(values: Mapping[Cell, np.ndarray], factors: Sequence[str]) -> 
             if f in c:
                 continue
             weight = math.factorial(len(c)) * math.factorial(k - len(c) - 1) / math.factorial(k)
-            total = total + weight * (np.asarray(values[c], float) - np.asarray(values[c | {f}], float))
+            gain = np.asarray(values[c], float) - np.asarray(values[c | {f}], float)
+            total = total + weight * gain
         out[f] = np.asarray(total, dtype=float)
     return out
