@@ -20,7 +20,7 @@ from carrier_landing.control.linear.linearize import E_H
 from carrier_landing.control.linear.lqr import Lqr, LqrSpec, design_lqr
 from carrier_landing.control.problem import build_problem, input_violation
 from carrier_landing.guidance.glide_slope import glide_slope_height
-from linear_baselines import assert_config_is_the_spec, short_approach_summary
+from linear_baselines import assert_config_is_the_spec, batch_first_move, short_approach_summary
 from loop_sweep import sweep_margins
 
 DT = 0.02
@@ -94,37 +94,13 @@ def test_the_preview_feedforward_is_the_batch_optimum():
     disturbance sequence over the first 50 steps and nothing after, equals
     ``-K x0 - sum_j K_j d_j``."""
     d = _design("silver-fox", Lags())
-    a, b, g, q, r, n, p = d.a, d.b, d.g, d.q, d.r, d.n, d.p
-    nx, nu, horizon = a.shape[0], b.shape[1], 120
     rng = np.random.default_rng(7)
-    x0 = rng.normal(0, 0.1, nx)
-    disturbance = np.zeros(horizon)
+    x0 = rng.normal(0, 0.1, d.a.shape[0])
+    disturbance = np.zeros(120)
     disturbance[: d.spec.preview_steps] = rng.normal(0, 0.5, d.spec.preview_steps)
-    # x_k = Phi_k x0 + sum_{i<k} A^{k-1-i} (B u_i + G d_i)
-    phi = [np.eye(nx)]
-    for _ in range(horizon):
-        phi.append(a @ phi[-1])
-    gamma = np.zeros((horizon + 1, nx, horizon * nu))
-    offset = np.zeros((horizon + 1, nx))
-    for k in range(1, horizon + 1):
-        gamma[k] = a @ gamma[k - 1]
-        gamma[k][:, (k - 1) * nu : k * nu] += b
-        offset[k] = a @ offset[k - 1] + g[:, 0] * disturbance[k - 1]
-    h = np.zeros((horizon * nu, horizon * nu))
-    f = np.zeros(horizon * nu)
-    for k in range(horizon + 1):
-        weight = p if k == horizon else q
-        free = phi[k] @ x0 + offset[k]
-        h += gamma[k].T @ weight @ gamma[k]
-        f += gamma[k].T @ weight @ free
-        if k < horizon:
-            sel = np.zeros((nu, horizon * nu))
-            sel[:, k * nu : (k + 1) * nu] = np.eye(nu)
-            h += sel.T @ r @ sel + gamma[k].T @ n @ sel + sel.T @ n.T @ gamma[k]
-            f += sel.T @ n.T @ free
-    u = np.linalg.solve(h, -f)
+    u = batch_first_move(d, x0, disturbance[:, None] * d.g[:, 0])
     expected = -d.k @ x0 - d.preview.T @ disturbance[: d.spec.preview_steps]
-    np.testing.assert_allclose(u[:nu], expected, rtol=1e-7, atol=1e-10)
+    np.testing.assert_allclose(u, expected, rtol=1e-7, atol=1e-10)
     # The constant-disturbance gain is the sum of the preview gains to infinity.
     assert d.preview_tail < 0.02
     np.testing.assert_allclose(d.k_inf, d.preview.sum(axis=0), rtol=0.02)

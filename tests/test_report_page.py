@@ -253,9 +253,17 @@ def test_one_rows_length_cells_are_the_runs_in_mm_by_hand():
         half = student_t.ppf(0.975, d.size - 1) * d.std(ddof=1) / math.sqrt(d.size)
         ends = f"{_mm(d.mean() - half, True)} to {_mm(d.mean() + half, True)}"
         expected[f"Δ {name} vs capf-improved, mm (95 % CI)"] = f"{_mm(d.mean(), True)} ({ends})"
-    realistic = _md_tables(markdown_report(table4(runs, seed=1, interval="t")))[1]
+    table = table4(runs, seed=1, interval="t")
+    realistic = _md_tables(markdown_report(table))[1]
     row = next(r for r in realistic[1:] if r[:2] == ["lqr", "severe"])
     got = {h: row[realistic[0].index(h)] for h in expected}
+    # A difference that survives Holm's correction over the table is marked "*".
+    stats = table[(table["scenario"] == "realistic") & (table["controller"] == "lqr")
+                  & (table["wind"] == "severe")].iloc[0]  # fmt: skip
+    for name, key in (("landing error", "landing_error"), ("RMSE", "rmse")):
+        header = f"Δ {name} vs capf-improved, mm (95 % CI)"
+        assert got[header].endswith("*") == (stats[f"{key}_diff_p_holm"] < 0.05)
+        got[header] = got[header].removesuffix("*")
     assert got == expected
     # The lengths are centimetres, so m, or an sd left in m, would read differently.
     assert 5 < le.mean() * 1e3 < 500 and 1 < le.std(ddof=1) * 1e3

@@ -21,8 +21,15 @@ Which runs each statistic is over:
   is the boarding rate), the share of traps on each wire, and the hook-to-ramp clearance
   (mean and lowest) of the runs that crossed the ramp. Campaigns stored before the count
   have none (``nan``).
-* Paired differences, controller minus reference, of landing error and RMSE: over the
-  run indices where **both** landed. Run ``i`` of every controller in a scenario and wind
+* Success, paired: over every run index both flew (``paired_runs``), the discordant pairs
+  (``landed_only_controller``: the controller landed and the reference did not;
+  ``landed_only_reference``: the other way) and the exact McNemar p-value
+  (:func:`~carrier_landing.campaign.stats.mcnemar_exact`) that the two land equally often.
+* Paired differences, controller minus reference, of landing error, RMSE and tracking
+  cost: over the run indices where **both** landed; the cell's and the reference's means
+  over exactly those pairs (``*_pair_mean``, ``*_reference_pair_mean``: the difference is
+  theirs, not that of the cell means over different run sets) and the paired ``t`` test's
+  p-value (``*_diff_p``). Run ``i`` of every controller in a scenario and wind
   has the same seed (:func:`~carrier_landing.campaign.runner.run_seed`), hence the same
   sea, gusts and sensor noise, so the difference of run ``i`` removes what the two runs
   share. ``pairs`` counts them. The mean with a 95 % interval: BCa bootstrap by default
@@ -31,6 +38,15 @@ Which runs each statistic is over:
   :data:`BCA_MIN_PAIRS` pairs up, else (or with ``interval="t"``) Student's ``t``
   (:func:`~carrier_landing.campaign.stats.paired_t_interval`). Empty (``nan``) on
   the reference's own rows and where the reference was not flown.
+* Multiplicity: every p-value of the table (McNemar and the paired differences of every
+  cell) is one family; ``*_p_holm`` is its Holm-adjusted value
+  (:func:`~carrier_landing.campaign.stats.holm`). A claim made from the table holds at
+  5 % family-wise when its adjusted value is below 0.05; the rest is exploratory.
+* Extremes across cells of different run counts are not comparable (the most extreme of
+  100 runs is further out than that of 10), so the loads' ``n_z_min_median_g`` and
+  ``n_z_max_median_g`` are the median over runs of each run's extreme (what a typical
+  landing reaches) and the tables show those; ``n_z_min_g``, ``n_z_max_g`` (the extremes of
+  any run) and ``step_time_max_ms`` stay in the frame for cells of equal counts.
 """
 
 from __future__ import annotations
@@ -42,14 +58,22 @@ import pandas as pd
 
 from carrier_landing.campaign.stats import (
     bootstrap_mean_interval,
+    holm,
+    mcnemar_exact,
     paired_t_interval,
+    paired_t_pvalue,
     wilson_interval,
 )
 from carrier_landing.simulation.schema import OUTCOMES, Status
 
 REFERENCE = "capf-improved"
 INTERVALS = ("bca", "t")
-PAIRED_METRICS = {"landing_error": "landing_error_m", "rmse": "rmse_m"}
+# name -> (summary column, unit suffix of the table's columns)
+PAIRED_METRICS = {
+    "landing_error": ("landing_error_m", "_m"),
+    "rmse": ("rmse_m", "_m"),
+    "tracking_cost": ("tracking_cost", ""),
+}
 CELL_KEYS = ["scenario", "controller", "wind"]
 COUNT_COLUMNS = ["runs", "errors", "landed", "wave_offs", "crashes", "other_failures"]
 
@@ -138,7 +162,12 @@ def _descriptive(g: pd.DataFrame, level: float) -> dict[str, float]:
         ("touchdown_dispersion", "touchdown_dispersion_m"),
     ):
         out[f"{name}_mean_m"], out[f"{name}_std_m"] = _mean_std(_numbers(landed, column))
+    out["tracking_cost_mean"], out["tracking_cost_std"] = _mean_std(
+        _numbers(landed, "tracking_cost")
+    )
     out["n_z_std_mean_g"] = _numbers(flown, "n_z_std_g").mean()
+    out["n_z_min_median_g"] = _numbers(flown, "n_z_min_g").median()
+    out["n_z_max_median_g"] = _numbers(flown, "n_z_max_g").median()
     out["n_z_min_g"] = _numbers(flown, "n_z_min_g").min()
     out["n_z_max_g"] = _numbers(flown, "n_z_max_g").max()
     out["control_tv_delta_e_mean_rad"] = _numbers(
@@ -193,22 +222,50 @@ def _interval(d: pd.Series, method: str, rng: np.random.Generator, level: float)
 
 
 def _paired(g, ref, key, seed: int, method: str, level: float) -> dict[str, float]:
-    out: dict[str, float] = {"pairs": np.nan}
-    for name in PAIRED_METRICS:
-        for suffix in ("diff_m", "diff_ci_low_m", "diff_ci_high_m"):
-            out[f"{name}_{suffix}"] = np.nan
+    out: dict[str, float] = {
+        "pairs": np.nan,
+        "paired_runs": np.nan,
+        "landed_only_controller": np.nan,
+        "landed_only_reference": np.nan,
+        "mcnemar_p": np.nan,
+    }
+    for name, (_, unit) in PAIRED_METRICS.items():
+        for suffix in ("pair_mean", "reference_pair_mean", "diff", "diff_ci_low", "diff_ci_high"):
+            out[f"{name}_{suffix}{unit}"] = np.nan
+        out[f"{name}_diff_p"] = np.nan
     if ref is None:  # the reference's own row, or a cell the reference did not fly
         return out
-    landed = g[g["status"] == Status.LANDED]["run"]
-    ref_landed = ref[ref["status"] == Status.LANDED]["run"]
-    out["pairs"] = int(np.isin(landed.to_numpy(), ref_landed.to_numpy()).sum())
-    for name, column in PAIRED_METRICS.items():
+    mine = g[g["status"] != Status.ERROR].set_index("run")["status"] == Status.LANDED
+    theirs = ref[ref["status"] != Status.ERROR].set_index("run")["status"] == Status.LANDED
+    both = mine.index.intersection(theirs.index)
+    mine, theirs = mine.loc[both].to_numpy(), theirs.loc[both].to_numpy()
+    only_mine, only_theirs = int((mine & ~theirs).sum()), int((theirs & ~mine).sum())
+    out["paired_runs"] = int(both.size)
+    out["landed_only_controller"], out["landed_only_reference"] = only_mine, only_theirs
+    out["mcnemar_p"] = mcnemar_exact(only_mine, only_theirs)
+    out["pairs"] = int((mine & theirs).sum())
+    for name, (column, unit) in PAIRED_METRICS.items():
         d = paired_differences(g, ref, column)
+        ref_values = _numbers(ref.set_index("run").loc[d.index], column)
         mean, low, high = _interval(d, method, _cell_rng(seed, key, name), level)
-        out[f"{name}_diff_m"] = mean
-        out[f"{name}_diff_ci_low_m"] = low
-        out[f"{name}_diff_ci_high_m"] = high
+        out[f"{name}_pair_mean{unit}"] = float((ref_values + d).mean()) if len(d) else np.nan
+        out[f"{name}_reference_pair_mean{unit}"] = float(ref_values.mean()) if len(d) else np.nan
+        out[f"{name}_diff{unit}"] = mean
+        out[f"{name}_diff_ci_low{unit}"] = low
+        out[f"{name}_diff_ci_high{unit}"] = high
+        out[f"{name}_diff_p"] = paired_t_pvalue(d.to_numpy())
     return out
+
+
+P_COLUMNS = ["mcnemar_p", *(f"{name}_diff_p" for name in PAIRED_METRICS)]
+
+
+def _with_holm(table: pd.DataFrame) -> pd.DataFrame:
+    """Add ``<p>_holm`` for every p-value column: the table is one family."""
+    if not len(table):
+        return table.assign(**{f"{c}_holm": pd.Series(dtype=float) for c in P_COLUMNS})
+    adjusted = holm(table[P_COLUMNS].to_numpy(float).ravel()).reshape(len(table), -1)
+    return table.assign(**{f"{c}_holm": adjusted[:, i] for i, c in enumerate(P_COLUMNS)})
 
 
 def compare(
@@ -245,4 +302,4 @@ def compare(
             ref = None
         row.update(_paired(g, ref, key, seed, interval, level))
         rows.append(row)
-    return pd.DataFrame(rows)
+    return _with_holm(pd.DataFrame(rows))

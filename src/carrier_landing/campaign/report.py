@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from carrier_landing.campaign.compare import CARRIER_COLUMNS, REFERENCE, compare
+from carrier_landing.campaign.compare import CARRIER_COLUMNS, PAIRED_METRICS, REFERENCE, compare
 from carrier_landing.campaign.tables import (
     FLEET_FIGURES,
     carrier_columns,
@@ -62,10 +62,14 @@ COLUMNS = [
     "success_rate", "success_ci_low", "success_ci_high",
     "landing_error_mean_m", "landing_error_std_m", "rmse_mean_m", "rmse_std_m",
     "paper_landing_error_m", "paper_rmse_m",
-    "pairs", "landing_error_diff_m", "landing_error_diff_ci_low_m",
-    "landing_error_diff_ci_high_m", "rmse_diff_m", "rmse_diff_ci_low_m", "rmse_diff_ci_high_m",
+    "tracking_cost_mean", "tracking_cost_std",
+    "paired_runs", "landed_only_controller", "landed_only_reference", "mcnemar_p",
+    "mcnemar_p_holm", "pairs",
+    *(f"{name}_{part}{unit}" for name, (_, unit) in PAIRED_METRICS.items()
+      for part in ("pair_mean", "reference_pair_mean", "diff", "diff_ci_low", "diff_ci_high")),
+    *(f"{name}_diff_p{holm}" for name in PAIRED_METRICS for holm in ("", "_holm")),
     "touchdown_dispersion_mean_m", "touchdown_dispersion_std_m",
-    "n_z_std_mean_g", "n_z_min_g", "n_z_max_g",
+    "n_z_std_mean_g", "n_z_min_median_g", "n_z_max_median_g", "n_z_min_g", "n_z_max_g",
     "control_tv_delta_e_mean_rad", "control_tv_delta_t_mean",
     "step_time_mean_ms", "step_time_p95_ms", "step_time_max_ms",
     "sees",

@@ -1,10 +1,13 @@
-"""Statistics for campaign reports: Wilson intervals, and bootstrap (BCa) or Student ``t``
-intervals of a mean (of paired differences).
+"""Statistics for campaign reports: Wilson intervals, bootstrap (BCa) or Student ``t``
+intervals of a mean (of paired differences), the paired tests behind them (exact McNemar
+for success, the paired ``t`` test for a metric) and Holm's correction for a family of them.
 
-They come from SciPy: :func:`scipy.stats.binomtest` (``proportion_ci(method="wilson")``),
-:func:`scipy.stats.bootstrap` (``method="BCa"``) and :data:`scipy.stats.t`. The functions
-here only fix the conventions for the degenerate samples a campaign can produce, without
-warnings.
+They come from SciPy: :func:`scipy.stats.binomtest` (``proportion_ci(method="wilson")``,
+and the exact McNemar test as a binomial test of the discordant pairs),
+:func:`scipy.stats.bootstrap` (``method="BCa"``) and :data:`scipy.stats.t` (the ``t``
+interval and the paired ``t`` test's p-value). The functions here fix the conventions for
+the degenerate samples a campaign can produce, without warnings; Holm's step-down rule is
+written out (SciPy has none; it is four lines).
 """
 
 from __future__ import annotations
@@ -97,3 +100,51 @@ def paired_t_interval(values: np.ndarray, level: float = 0.95) -> tuple[float, f
         values.std(ddof=1) / np.sqrt(values.size)
     )
     return mean, mean - half, mean + half
+
+
+def mcnemar_exact(only_first: int, only_second: int) -> float:
+    """Two-sided exact McNemar p-value of paired successes (McNemar 1947): of the
+    discordant pairs (one succeeded, the other not), ``only_first`` favour the first; under
+    equal success rates each discordant pair favours either with probability 1/2, so the
+    p-value is the binomial test's. No discordant pair: 1.
+
+    Raises:
+        ValueError: for a negative count.
+    """
+    if only_first < 0 or only_second < 0:
+        raise ValueError(f"discordant counts must be >= 0; got {only_first}, {only_second}")
+    n = int(only_first) + int(only_second)
+    return 1.0 if n == 0 else float(binomtest(int(only_first), n, 0.5).pvalue)
+
+
+def paired_t_pvalue(values: np.ndarray) -> float:
+    """Two-sided p-value of the paired ``t`` test that the mean difference is 0 (non-finite
+    values dropped): ``nan`` below two values, 1 for differences all 0, 0 for equal nonzero
+    differences."""
+    values, degenerate = _finite_or_degenerate(values)
+    if degenerate is not None:
+        if values.size < 2:
+            return NAN
+        return 1.0 if values[0] == 0.0 else 0.0
+    sd = float(values.std(ddof=1))
+    if sd == 0.0:  # equal to round-off: the statistic is infinite (or 0/0 for zeros)
+        return 1.0 if values.mean() == 0.0 else 0.0
+    t = float(values.mean()) / (sd / np.sqrt(values.size))
+    return float(2.0 * student_t.sf(abs(t), values.size - 1))
+
+
+def holm(pvalues) -> np.ndarray:
+    """Holm's step-down adjusted p-values (Holm 1979): with the ``m`` finite p-values sorted,
+    ``p~_(i) = max_{j <= i} min(1, (m - j + 1) p_(j))``; a claim whose adjusted value is
+    below ``a`` keeps the family-wise error rate at ``a``. ``nan`` entries stay ``nan`` and
+    do not count in ``m``."""
+    p = np.asarray(pvalues, dtype=float)
+    out = np.full(p.shape, np.nan)
+    finite = np.flatnonzero(np.isfinite(p))
+    m = finite.size
+    if m == 0:
+        return out
+    order = finite[np.argsort(p[finite], kind="stable")]
+    scaled = np.minimum(1.0, (m - np.arange(m)) * p[order])
+    out[order] = np.maximum.accumulate(scaled)
+    return out

@@ -131,12 +131,19 @@ def columns(reference: str, with_paper: bool) -> list[Column]:
                lambda r: _paired(r, "landing_error")),
         Column(vs, "RMSE", f"Δ RMSE vs {reference}, mm (95 % CI)",
                lambda r: _paired(r, "rmse")),
+        Column("Tracking cost", "mean", "Tracking cost (mean)",
+               lambda r: number(r["tracking_cost_mean"], 3)),
+        Column("Tracking cost", f"Δ vs {reference} (95\u00a0%\u00a0CI)",
+               f"Δ tracking cost vs {reference} (95 % CI)",
+               lambda r: _paired(r, "tracking_cost", "", 1.0, 3)),
+        Column("", "Landed only: this / reference (McNemar p)",
+               "Landed only: this / reference (McNemar p)", _discordant),
         Column("", "Touchdown x − x_d, m (mean ± sd)", "Touchdown x − x_d, m (mean ± sd)",
                lambda r: mean_sd(r["touchdown_dispersion_mean_m"],
                                  r["touchdown_dispersion_std_m"], 2)),
         Column("n_z, g", "std", "n_z std, g", lambda r: number(r["n_z_std_mean_g"], 3)),
-        Column("n_z, g", "min / max", "n_z min / max, g",
-               lambda r: span(r["n_z_min_g"], r["n_z_max_g"], 2)),
+        Column("n_z, g", "min / max, median landing", "n_z min / max (median landing), g",
+               lambda r: span(r["n_z_min_median_g"], r["n_z_max_median_g"], 2)),
         Column("Control TV", "elevator, rad", "Elevator TV, rad",
                lambda r: number(r["control_tv_delta_e_mean_rad"], 2)),
         Column("Control TV", "throttle", "Throttle TV",
@@ -148,11 +155,30 @@ def columns(reference: str, with_paper: bool) -> list[Column]:
     return [c for c in cols if with_paper or c.sub != "paper"]
 
 
-def _paired(row, name: str) -> str:
+# Marks a paired difference or a McNemar test whose Holm-adjusted p-value (the whole table
+# one family, carrier_landing.campaign.compare) is below this.
+HOLM_LEVEL = 0.05
+HOLM_MARK = "*"
+
+
+def _holm_mark(row, column: str) -> str:
+    p = row.get(f"{column}_holm")
+    return HOLM_MARK if _ok(p) and p < HOLM_LEVEL else ""
+
+
+def _paired(row, name: str, unit: str = "_m", scale: float = MM, decimals: int = 1) -> str:
     if row["controller"] == row["reference"]:
         return "reference"
-    return difference(*row[[f"{name}_diff_m", f"{name}_diff_ci_low_m",
-                            f"{name}_diff_ci_high_m"]], 1, MM)  # fmt: skip
+    text = difference(*row[[f"{name}_diff{unit}", f"{name}_diff_ci_low{unit}",
+                            f"{name}_diff_ci_high{unit}"]], decimals, scale)  # fmt: skip
+    return text + _holm_mark(row, f"{name}_diff_p") if text else text
+
+
+def _discordant(row) -> str:
+    if row["controller"] == row["reference"] or not _ok(row.get("mcnemar_p")):
+        return ""
+    return (f"{row['landed_only_controller']:.0f} / {row['landed_only_reference']:.0f} "
+            f"(p {row['mcnemar_p']:.2g}){_holm_mark(row, 'mcnemar_p')}")  # fmt: skip
 
 
 def display_rows(table: pd.DataFrame, with_paper: bool) -> tuple[list[Column], list[list[str]]]:

@@ -21,6 +21,7 @@ from carrier_landing.config.controllers import (  # noqa: F401
     ControllerKind,
     CostWeights,
     GradientNmpcConfig,
+    LqrBoundConfig,
     LqrConfig,
     MppiConfig,
     OracleConfig,

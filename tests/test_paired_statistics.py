@@ -1,0 +1,137 @@
+"""The paired tests and the multiplicity rule of the comparison tables against answers known
+independently: the exact McNemar p-value from binomial sums written out, the paired t test
+on Student's sleep data (R's ``t.test(..., paired = TRUE)``: p = 0.002833), Holm's rule on a
+worked example, and compare()'s discordant pairs, pair means and Holm columns counted by
+hand on a synthetic campaign."""
+
+from __future__ import annotations
+
+from math import comb
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from carrier_landing.campaign.compare import compare
+from carrier_landing.campaign.stats import holm, mcnemar_exact, paired_t_pvalue
+from carrier_landing.campaign.tables import markdown_table
+
+SLEEP_1 = [0.7, -1.6, -0.2, -1.2, -0.1, 3.4, 3.7, 0.8, 0.0, 2.0]
+SLEEP_2 = [1.9, 0.8, 1.1, 0.1, -0.1, 4.4, 5.5, 1.6, 4.6, 3.4]
+
+
+def _two_sided_binomial(k: int, n: int) -> float:
+    """Exact two-sided sign-test p-value, p = 1/2: twice the smaller tail, at most 1."""
+    tail = sum(comb(n, i) for i in range(min(k, n - k) + 1)) / 2**n
+    return min(1.0, 2 * tail)
+
+
+@pytest.mark.parametrize(("b", "c"), [(0, 6), (2, 8), (7, 3), (5, 5), (1, 0)])
+def test_mcnemar_is_the_binomial_sum(b, c):
+    assert mcnemar_exact(b, c) == pytest.approx(_two_sided_binomial(b, b + c), rel=1e-12)
+
+
+def test_mcnemar_without_discordant_pairs_and_bad_counts():
+    assert mcnemar_exact(0, 0) == 1.0
+    with pytest.raises(ValueError, match="discordant counts"):
+        mcnemar_exact(-1, 3)
+
+
+def test_paired_t_pvalue_on_students_sleep_data():
+    d = np.subtract(SLEEP_2, SLEEP_1)
+    assert paired_t_pvalue(d) == pytest.approx(0.002833, abs=5e-7)
+    assert np.isnan(paired_t_pvalue(np.array([1.0])))
+    assert paired_t_pvalue(np.zeros(4)) == 1.0
+
+
+def test_holm_on_a_worked_example():
+    # sorted 0.005, 0.01, 0.03, 0.04 (m = 4): x4, x3, x2, x1, then the running maximum
+    adjusted = holm([0.01, 0.04, 0.03, np.nan, 0.005])
+    np.testing.assert_allclose(adjusted, [0.03, 0.06, 0.06, np.nan, 0.02])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(0.0, 1.0), min_size=1, max_size=30))
+def test_holm_bounds_and_order(p):
+    p = np.array(p)
+    a = holm(p)
+    assert np.all(a >= p - 1e-15) and np.all(a <= 1.0)
+    assert np.all(a <= np.minimum(1.0, p.size * p) + 1e-15)  # never above Bonferroni
+    order = np.argsort(p, kind="stable")
+    assert np.all(np.diff(a[order]) >= -1e-15)  # the order of the raw values is kept
+
+
+def _campaign() -> pd.DataFrame:
+    rows = []
+    rng = np.random.default_rng(3)
+    for run in range(30):
+        base = 0.05 + 0.01 * rng.standard_normal()
+        ref_status = "wave_off" if run in (5, 6) else "landed"
+        ctl_status = "crashed" if run == 3 else "landed"
+        if run == 29:
+            ctl_status = "error"  # left out of every pair
+        for name, status, shift in (("ref", ref_status, 0.0), ("ctl", ctl_status, 0.02)):
+            rows.append(
+                {
+                    "scenario": "paper",
+                    "controller": name,
+                    "wind": "light",
+                    "run": run,
+                    "status": status,
+                    "landing_error_m": base + shift,
+                    "rmse_m": base + shift / 2,
+                    "tracking_cost": 1.0 + shift,
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def test_compare_counts_the_discordant_pairs_and_pairs_the_means():
+    table = compare(_campaign(), reference="ref", interval="t")
+    row = table[table["controller"] == "ctl"].iloc[0]
+    assert row["paired_runs"] == 29  # run 29 errored
+    assert (row["landed_only_controller"], row["landed_only_reference"]) == (2, 1)
+    assert row["mcnemar_p"] == pytest.approx(_two_sided_binomial(2, 3))
+    assert row["pairs"] == 26  # 29 minus runs 3, 5, 6
+    both = [r for r in range(29) if r not in (3, 5, 6)]
+    frame = _campaign().set_index(["controller", "run"])
+    mine = frame.loc["ctl"].loc[both, "landing_error_m"].mean()
+    theirs = frame.loc["ref"].loc[both, "landing_error_m"].mean()
+    assert row["landing_error_pair_mean_m"] == pytest.approx(mine)
+    assert row["landing_error_reference_pair_mean_m"] == pytest.approx(theirs)
+    assert row["landing_error_diff_m"] == pytest.approx(mine - theirs)
+    assert row["tracking_cost_diff"] == pytest.approx(0.02)
+
+
+def test_holm_columns_take_the_whole_table_as_one_family():
+    table = compare(_campaign(), reference="ref", interval="t")
+    columns = ["mcnemar_p", "landing_error_diff_p", "rmse_diff_p", "tracking_cost_diff_p"]
+    raw = table[columns].to_numpy(float).ravel()
+    adjusted = table[[f"{c}_holm" for c in columns]].to_numpy(float).ravel()
+    np.testing.assert_allclose(adjusted, holm(raw), equal_nan=True)
+    assert np.isfinite(raw).sum() == 4  # one row against the reference: four tests
+
+
+def test_the_table_marks_what_survives_holm():
+    table = compare(_campaign(), reference="ref", interval="t")
+    row = table[table["controller"] == "ctl"].iloc[0]
+    assert row["landing_error_diff_p_holm"] < 0.05 and row["mcnemar_p_holm"] > 0.05
+    for column in (
+        "sees",
+        "runs",
+        "errors",
+        "success_rate",
+        "success_ci_low",
+        "success_ci_high",
+        "wave_offs",
+        "crashes",
+        "other_failures",
+    ):
+        assert column in table.columns
+    text = markdown_table(table.assign(paper_landing_error_m=np.nan, paper_rmse_m=np.nan),
+                          with_paper=False)  # fmt: skip
+    line = next(t for t in text.splitlines() if t.startswith("| ctl"))
+    assert "+20.0 (" in line and ")*" in line  # the landing-error difference, marked
+    assert "2 / 1 (p 1)" in line  # the McNemar cell, not marked
