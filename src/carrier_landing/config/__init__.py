@@ -50,6 +50,7 @@ from carrier_landing.config.models import (
     OracleConfig,
     PredictorConfig,
     SensorConfig,
+    SqpNmpcConfig,
     StateConstraints,
     WaveOffConfig,
 )
@@ -76,6 +77,7 @@ __all__ = [
     "LqrConfig",
     "MppiConfig",
     "OracleConfig",
+    "SqpNmpcConfig",
     "PredictorConfig",
     "ScenarioConfig",
     "SensorConfig",

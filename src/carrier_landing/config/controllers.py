@@ -118,6 +118,39 @@ class GradientNmpcConfig(_Strict):
         return self
 
 
+class SqpNmpcConfig(_Strict):
+    """The condensed SQP NMPC (``nmpc-sqp``, ``carrier_landing.control.gradient.sqp``): the
+    gradient NMPC's problem in single shooting, a dense QP per iteration."""
+
+    horizon: int = Field(25, ge=1, le=200, description="prediction horizon H_p, steps")
+    control_horizon: int = Field(4, ge=1, le=50, description="moves; the last one is held")
+    substeps: int = Field(1, ge=1, le=20, description="RK4 substeps (as the CAPF's)")
+    sqp_iterations: int = Field(
+        1, ge=1, le=100, description="QPs per control step (1: the real-time iteration)"
+    )
+    step_tolerance: float = Field(
+        1e-6, gt=0.0, le=1.0, description="stop iterating below this largest move change"
+    )
+    qp_solver: Literal["daqp", "qpoases"] = Field("daqp", description="the dense QP solver")
+    hessian_floor: float = Field(
+        1e-8, gt=0.0, lt=1.0, description="eigenvalues clipped at this times the largest"
+    )
+    slack_linear: float = Field(
+        1e6, ge=0.0, le=1e12, description="rho_1: the margins' slack, linear weight"
+    )
+    slack_quadratic: float = Field(
+        1e6, gt=0.0, le=1e12, description="rho_2: the margins' slack, quadratic weight"
+    )
+
+    @model_validator(mode="after")
+    def _horizons(self) -> SqpNmpcConfig:
+        if self.control_horizon > self.horizon:
+            raise ValueError(
+                f"control_horizon ({self.control_horizon}) must not exceed horizon ({self.horizon})"
+            )
+        return self
+
+
 class OracleConfig(GradientNmpcConfig):
     """The ``oracle`` bound (``docs/oracle.md``): the converged gradient NMPC (IPOPT) given
     the true future deck and wind over its horizon. Non-causal: a bound, never a competitor.
@@ -255,6 +288,9 @@ class ControllerConfig(_Strict):
     capf_improved: CapfConfig = CapfConfig()
     capf: CapfConfig = Field(default_factory=_traditional_capf)
     nmpc: GradientNmpcConfig = GradientNmpcConfig()
+    nmpc_sqp: SqpNmpcConfig = Field(
+        default_factory=SqpNmpcConfig, description="the condensed SQP NMPC (docs/control.md)"
+    )
     acls: AclsConfig = Field(
         default_factory=AclsConfig, description="the ACLS baseline (docs/baselines.md)"
     )

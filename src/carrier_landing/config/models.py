@@ -25,6 +25,7 @@ from carrier_landing.config.controllers import (  # noqa: F401
     LqrConfig,
     MppiConfig,
     OracleConfig,
+    SqpNmpcConfig,
     StateConstraints,
 )
 

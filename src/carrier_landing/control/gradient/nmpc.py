@@ -101,6 +101,17 @@ def rti_options(config) -> dict:
     }
 
 
+def stage_terms(state, control, previous_control, deck_m, wind_x, wind_h, problem, aircraft):
+    """The stage cost (with the soft load limit where it is on) and the state margins of
+    one horizon step, on CasADi symbols: the terms every gradient NMPC sums."""
+    stage, margins = stage_cost_and_margins(
+        state, control, previous_control, deck_m, wind_x, wind_h, problem
+    )
+    if problem.q_load > 0.0:
+        stage = stage + load_penalty(state, control, wind_x, wind_h, aircraft, problem)
+    return stage, margins
+
+
 class GradientNMPC:
     """Multiple-shooting NMPC solved by IPOPT or by one SQP iteration per step (RTI).
 
@@ -150,12 +161,10 @@ class GradientNMPC:
                 g.append(control - previous_control)
                 lbg += [-p.delta_e_step_max, -p.delta_t_step_max]
                 ubg += [p.delta_e_step_max, p.delta_t_step_max]
-            stage, margins = stage_cost_and_margins(
-                x[t], control, previous_control, deck[t + 1], wx, wh, p
+            stage, margins = stage_terms(
+                x[t], control, previous_control, deck[t + 1], wx, wh, p, aircraft
             )
             cost = cost + stage
-            if p.q_load > 0.0:
-                cost = cost + load_penalty(x[t], control, wx, wh, aircraft, p)
             g.append(ca.vertcat(*margins))
             lbg += [-ca.inf] * NUM_STATE_MARGINS
             ubg += [0.0] * NUM_STATE_MARGINS

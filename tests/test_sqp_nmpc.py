@@ -1,0 +1,90 @@
+"""``nmpc-sqp``, the condensed SQP, against independent answers: converged, it is the optimum
+of the same NLP as IPOPT's multiple shooting (unconstrained and with a state limit active);
+its real-time iteration, one QP per step, reaches that optimum over repeated steps; every
+hard limit holds; it flies a landing at a long horizon."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from carrier_landing.config import ScenarioConfig, SqpNmpcConfig, with_overrides
+from carrier_landing.control.gradient.sqp import CondensedSqp
+from carrier_landing.simulation.loop import simulate
+from test_gradient_nmpc import LIMITS, PRESET, PROBLEM, TRIM, WIND, _controller, _obs, _start
+
+
+def _sqp(horizon, control_horizon, iterations=60, problem=PROBLEM, **settings):
+    config = SqpNmpcConfig(horizon=horizon, control_horizon=control_horizon,
+                           sqp_iterations=iterations, step_tolerance=1e-10, **settings)  # fmt: skip
+    c = CondensedSqp(problem, PRESET.params, config)
+    c.reset(TRIM.control())
+    return c
+
+
+@pytest.mark.parametrize(("horizon", "control_horizon", "dh"), [(8, 1, 0.5), (25, 4, 1.0)])
+def test_converged_it_is_ipopts_optimum(horizon, control_horizon, dh):
+    """Single shooting and IPOPT's multiple shooting solve one NLP: the same first move."""
+    x0 = _start(dh)
+    obs = _obs(x0, np.zeros(horizon + 1), WIND)
+    reference, ref_info = _controller(horizon, control_horizon).step(obs)
+    u, info = _sqp(horizon, control_horizon).step(obs)
+    assert info["fallback"] == 0.0 and ref_info["fallback"] == 0.0
+    np.testing.assert_allclose(u, reference, atol=2e-6)
+    assert info["expected_cost"] == pytest.approx(ref_info["expected_cost"], rel=1e-6)
+    assert abs(u[0] - TRIM.delta_e) > 1e-3  # a non-trivial answer
+
+
+def test_with_a_state_limit_active_it_is_ipopts_optimum():
+    x0 = _start(-25.0)  # far below the slope and pitching up (as test_gradient_nmpc)
+    x0[5] = 0.6
+    obs = _obs(x0, np.zeros(13), WIND)
+    reference, ref_info = _controller(12, 4).step(obs)
+    u, info = _sqp(12, 4).step(obs)
+    assert ref_info["max_state_margin"] > -1e-4  # a limit is active at the optimum
+    assert info["slack"] < 1e-8 and info["max_state_margin"] < 1e-6
+    np.testing.assert_allclose(u, reference, atol=1e-5)
+
+
+def test_the_real_time_iteration_converges_over_the_steps():
+    """One QP per step from the previous plan: with the same observation repeated (one
+    held move, so the shift changes nothing) the iterates reach the converged answer."""
+    obs = _obs(_start(0.5), np.zeros(9), WIND)
+    converged, _ = _sqp(8, 1).step(obs)
+    rti = _sqp(8, 1, iterations=1)
+    first, _ = rti.step(obs)
+    for _ in range(15):
+        u, info = rti.step(obs)
+    assert info["iterations"] == 1.0
+    assert np.max(np.abs(first - converged)) > 1e-4  # one QP is not the answer
+    np.testing.assert_allclose(u, converged, atol=1e-8)
+
+
+def test_every_hard_limit_holds_far_from_trim():
+    x0 = _start(30.0)  # far above the slope: the first moves saturate
+    c = _sqp(25, 4, iterations=1)
+    last = TRIM.control()
+    for _ in range(10):
+        u, info = c.step(_obs(x0, np.zeros(26), WIND, last))
+        assert info["fallback"] == 0.0
+        assert LIMITS.delta_e_min <= u[0] <= LIMITS.delta_e_max
+        assert LIMITS.delta_t_min <= u[1] <= LIMITS.delta_t_max
+        assert np.all(np.abs(u - last) <= [LIMITS.delta_e_step_max + 1e-12,
+                                           LIMITS.delta_t_step_max + 1e-12])  # fmt: skip
+        last = u
+
+
+def test_it_lands_at_a_long_horizon():
+    s = with_overrides(ScenarioConfig(), {"environment.wind.scale": "moderate",
+                                          "initial_x_m": -500.0})  # fmt: skip
+    summary = simulate(s, seed=1, controller="nmpc-sqp").summary
+    assert summary["status"] == "landed"
+    assert summary["landing_error_m"] < 0.2
+    assert summary["hard_constraint_violation"] == 0.0
+
+
+def test_bad_settings_name_the_field():
+    with pytest.raises(ValueError, match="control_horizon"):
+        SqpNmpcConfig(horizon=4, control_horizon=5)
+    with pytest.raises(ValueError, match="qp_solver"):
+        SqpNmpcConfig(qp_solver="gurobi")
