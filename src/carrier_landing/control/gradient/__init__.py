@@ -1,6 +1,6 @@
 """Gradient NMPC on the same model and problem through CasADi: IPOPT to convergence and the
-real-time iteration (``nmpc``), the condensed SQP for long horizons (``sqp``), and the non-causal oracle bound, IPOPT given the true future
-(``oracle``)."""
+real-time iteration (``nmpc``), the condensed SQP for long horizons (``sqp``), and the
+non-causal oracle bound, IPOPT given the true future (``oracle``)."""
 
 from carrier_landing.control.gradient.nmpc import GradientNMPC, build_ipopt_nmpc, build_rti_nmpc
 from carrier_landing.control.gradient.oracle import OracleNMPC, build_oracle
