@@ -22,9 +22,9 @@ with ``H`` the cost's curvature through the stages, ``sum_t S_t' L_t S_t`` (``L_
 exact Hessian of stage ``t``'s cost in its state, move and previous move; ``S_t``: their
 exact sensitivity to ``U``; the dynamics' own second derivatives left out, a generalised
 Gauss-Newton model), its eigenvalues clipped from below at ``eps`` times the largest, and
-one shared slack ``s`` (so that a linearisation that no ``dU`` satisfies still has a solution; with ``rho_1`` above the
-margins' multipliers the slack is zero whenever the linearised margins can hold, an exact
-penalty). The QP is dense and small (``2 H_c + 1`` variables); CasADi's ``daqp`` (Arnström,
+one shared slack ``s`` (so that a linearisation that no ``dU`` satisfies still has a
+solution; with ``rho_1`` above the margins' multipliers the slack is zero whenever the
+linearised margins can hold, an exact penalty). The QP is dense and small (``2 H_c + 1`` variables); CasADi's ``daqp`` (Arnström,
 Bemporad & Axehill, IEEE TAC 67, 2022; a dual active-set solver for dense QPs) solves it,
 or ``qpoases``.
 
