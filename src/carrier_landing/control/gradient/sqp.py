@@ -24,9 +24,9 @@ exact sensitivity to ``U``; the dynamics' own second derivatives left out, a gen
 Gauss-Newton model), its eigenvalues clipped from below at ``eps`` times the largest, and
 one shared slack ``s`` (so that a linearisation that no ``dU`` satisfies still has a
 solution; with ``rho_1`` above the margins' multipliers the slack is zero whenever the
-linearised margins can hold, an exact penalty). The QP is dense and small (``2 H_c + 1`` variables); CasADi's ``daqp`` (Arnström,
-Bemporad & Axehill, IEEE TAC 67, 2022; a dual active-set solver for dense QPs) solves it,
-or ``qpoases``.
+linearised margins can hold, an exact penalty). The QP is dense and small (``2 H_c + 1``
+variables); CasADi's ``daqp`` (Arnström, Bemporad & Axehill, IEEE TAC 67, 2022; a dual
+active-set solver for dense QPs) solves it, or ``qpoases``.
 
 * ``sqp_iterations = 1`` (the default) is the **real-time iteration** (Diehl, Bock &
   Schlöder, SIAM J. Control Optim. 43, 2005): one QP per control step from the previous
