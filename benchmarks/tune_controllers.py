@@ -1,0 +1,81 @@
+"""Equal tuning effort: the one search of ``carrier_landing.campaign.tuning`` applied to each
+controller, on tuning seeds disjoint from the comparison's.
+
+For each controller: ``--budget`` candidates (its default first, then scrambled Sobol
+points of its search space), each flown on the same ``--runs`` tuning landings in
+``--wind``; the objective is the mean tracking cost, a run that does not trap counting
+``FAILURE_COST``. Writes ``OUT/<controller>.csv`` (every candidate and its score) and
+``OUT/tuned.toml``, the best settings of every controller as a scenario file for
+``benchmarks/comparison.py --config`` (the evaluation then flies on the comparison's own
+seeds, which no candidate saw).
+
+Run (``docs/comparison.md`` gives the figures)::
+
+    .venv/bin/python benchmarks/tune_controllers.py --budget 16 --runs 8
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from carrier_landing.campaign.campaign import WIND_NAMES, parse_list
+from carrier_landing.campaign.tuning import SPACES, section_of, tune
+from carrier_landing.config import load_scenario
+from carrier_landing.errors import CarrierLandingError, ConfigError
+from carrier_landing.output import write_text
+
+EVALUATION_SEED = 2024  # the comparison's campaign seed: never a tuning seed
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--controllers", default=",".join(SPACES))
+    parser.add_argument("--budget", type=int, default=16, help="candidates per controller")
+    parser.add_argument("--runs", type=int, default=8, help="tuning landings per candidate")
+    parser.add_argument("--wind", default="moderate", choices=WIND_NAMES)
+    parser.add_argument("--scenario", default="realistic", choices=("paper", "realistic"))
+    parser.add_argument("--seed", type=int, default=7, help="the tuning seed")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", default="results/tuning")
+    return parser.parse_args(argv)
+
+
+def toml_text(best: dict[str, dict]) -> str:
+    """The tuned settings as a scenario file: one ``[controller.<section>]`` table each."""
+    lines = ["# Tuned by benchmarks/tune_controllers.py (docs/comparison.md, Tuning)."]
+    for controller, settings in best.items():
+        lines += ["", f"[controller.{section_of(controller)}]"]
+        lines += [f"{name} = {value!r}" for name, value in settings.items()]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    out = Path(args.out)
+    start = time.perf_counter()
+    try:
+        if args.seed == EVALUATION_SEED:
+            raise ConfigError(f"--seed {args.seed} is the comparison's: tune on other seeds")
+        controllers = parse_list(args.controllers, tuple(SPACES), "--controllers")
+        scenario = load_scenario(None, args.scenario)
+        best = {}
+        for controller in controllers:
+            result = tune(scenario, controller, args.budget, args.runs, args.wind, args.seed,
+                          args.workers)  # fmt: skip
+            write_text(result.history.to_csv(index=False), out / f"{controller}.csv")
+            best[controller] = result.best
+    except CarrierLandingError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    path = out / "tuned.toml"
+    write_text(toml_text(best), path)
+    print(path.read_text())
+    print(f"wrote {path} ({time.perf_counter() - start:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
