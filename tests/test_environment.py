@@ -143,3 +143,29 @@ def test_nominal_approach_from_plain_values():
     np.testing.assert_allclose(x, -600.0 + 50.0 * t)
     np.testing.assert_allclose(h, np.maximum(-x * np.tan(np.radians(3.0)), 0.0), atol=1e-12)
     assert h[-1] == 0.0 and h[0] == pytest.approx(600.0 * np.tan(np.radians(3.0)))
+
+
+def test_a_deep_copy_steps_as_the_original_and_leaves_it_alone():
+    """The truth preview copies the environment at every step: the copy, stepped past a
+    noise block (so it draws from a generator of its own), gives the original's numbers,
+    and stepping it changes nothing of the original's."""
+    import copy
+
+    from carrier_landing.config import named_scenario
+    from carrier_landing.environment.disturbances import NOISE_BLOCK
+    from carrier_landing.simulation.setup import build_run
+
+    def env():
+        return build_run(named_scenario("realistic"), 9, "hold-trim").environment
+
+    original, twin = env(), env()
+    for k in range(5):
+        original.step(-1000.0 + k, 60.0, 28.0)
+        twin.step(-1000.0 + k, 60.0, 28.0)
+    copied = copy.deepcopy(original)
+    steps = NOISE_BLOCK + 10
+    ahead = np.array([copied.step(-990.0 + k, 60.0, 28.0).copy() for k in range(steps)])
+    for k in range(steps):
+        out = original.step(-990.0 + k, 60.0, 28.0)
+        np.testing.assert_array_equal(out, ahead[k])
+        np.testing.assert_array_equal(out, twin.step(-990.0 + k, 60.0, 28.0))

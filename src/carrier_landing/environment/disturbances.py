@@ -17,6 +17,7 @@ The aircraft model takes ``wind_x = wind_u`` and ``wind_h = -wind_w``.
 
 from __future__ import annotations
 
+import copy
 from typing import NamedTuple
 
 import numpy as np
@@ -214,18 +215,44 @@ def _advance_deck(state, deck, noise, out):
 
 
 class _NoiseStream:
-    """Standard normals drawn in blocks; row ``k`` is the same whatever the block size."""
+    """Standard normals drawn in blocks; row ``k`` is the same whatever the block size.
+
+    A deep copy shares the rows drawn so far (a block is never written once drawn) and
+    keeps its generator's state, from which it builds a generator of its own only when it
+    must draw (the truth preview copies the environment at every step and rarely draws)."""
 
     def __init__(self, rng: np.random.Generator, width: int):
-        self._rng = rng
+        self._rng: np.random.Generator | None = rng
+        self._rng_state: tuple[type, dict] | None = None
         self._width = width
         self._buffer = np.empty((0, width))
         self._pos = 0
 
+    def __deepcopy__(self, memo: dict) -> _NoiseStream:
+        new = _NoiseStream.__new__(_NoiseStream)
+        new._rng = None
+        if self._rng is not None:
+            bits = self._rng.bit_generator
+            new._rng_state = (type(bits), bits.state)
+        else:
+            new._rng_state = self._rng_state
+        new._width, new._buffer, new._pos = self._width, self._buffer, self._pos
+        return new
+
+    def _generator(self) -> np.random.Generator:
+        if self._rng is None:
+            kind, state = self._rng_state
+            bits = kind()
+            bits.state = state
+            self._rng, self._rng_state = np.random.Generator(bits), None
+        return self._rng
+
     def take(self, n: int) -> np.ndarray:
         available = self._buffer.shape[0] - self._pos
         if available < n:
-            fresh = self._rng.standard_normal((max(NOISE_BLOCK, n - available), self._width))
+            fresh = self._generator().standard_normal(
+                (max(NOISE_BLOCK, n - available), self._width)
+            )
             self._buffer = np.concatenate([self._buffer[self._pos :], fresh])
             self._pos = 0
         rows = self._buffer[self._pos : self._pos + n]
@@ -286,6 +313,17 @@ class Environment(CompiledCalls):
             self._state, 0.0, 0.0, 0.0, 0.0, self.dt, np.zeros(5), np.zeros(3),
             np.zeros(self._deck_kernel.noise_width), self._out,
         )  # fmt: skip
+
+    def __deepcopy__(self, memo: dict) -> Environment:
+        """A copy that steps on its own: its filter states and noise streams copied, the
+        parameters, tables and compiled calls (never written) shared."""
+        new = copy.copy(self)
+        memo[id(self)] = new
+        new._state = self._state.copy()
+        new._out = self._out.copy()
+        new._turb, new._wake, new._deck = (copy.deepcopy(s, memo)
+                                           for s in (self._turb, self._wake, self._deck))  # fmt: skip
+        return new
 
     @property
     def time_s(self) -> float:
