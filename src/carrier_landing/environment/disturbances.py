@@ -321,8 +321,8 @@ class Environment(CompiledCalls):
         memo[id(self)] = new
         new._state = self._state.copy()
         new._out = self._out.copy()
-        new._turb, new._wake, new._deck = (copy.deepcopy(s, memo)
-                                           for s in (self._turb, self._wake, self._deck))  # fmt: skip
+        streams = (self._turb, self._wake, self._deck)
+        new._turb, new._wake, new._deck = (copy.deepcopy(s, memo) for s in streams)
         return new
 
     @property
