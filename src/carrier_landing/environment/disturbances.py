@@ -317,7 +317,8 @@ class Environment(CompiledCalls):
     def __deepcopy__(self, memo: dict) -> Environment:
         """A copy that steps on its own: its filter states and noise streams copied, the
         parameters, tables and compiled calls (never written) shared."""
-        new = copy.copy(self)
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)  # copy.copy would resolve the calls again
         memo[id(self)] = new
         new._state = self._state.copy()
         new._out = self._out.copy()
