@@ -65,7 +65,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--merge",
         default=None,
         help="comma-separated campaign directories of one seed to report together (flies "
-        "nothing; e.g. the cheap controllers at 100 runs and the slow ones at fewer)",
+        "nothing; e.g. the cheap controllers at 100 runs and the slow ones at fewer); "
+        "DIR=NAME+NAME takes only those controllers of DIR",
     )
     parser.add_argument(
         "--markdown",
@@ -82,7 +83,8 @@ def merged_runs(directories: list[str], seed: int) -> tuple[pd.DataFrame, dict]:
     """The runs of several campaign directories flown with ``seed`` (common random numbers
     across them), refused when a seed differs or a run appears in two of them."""
     frames, spec = [], {}
-    for directory in directories:
+    for entry in directories:
+        directory, _, only = entry.partition("=")
         spec = load_spec(directory)
         if int(spec.get("seed", -1)) != seed:
             raise ConfigError(
@@ -92,6 +94,12 @@ def merged_runs(directories: list[str], seed: int) -> tuple[pd.DataFrame, dict]:
         runs = read_campaign(directory)
         if "scenario" not in runs.columns or runs["scenario"].isna().any():
             raise ConfigError(f"--merge: {directory!r} has runs without a scenario")
+        if only:
+            names = only.split("+")
+            missing = sorted(set(names) - set(runs["controller"]))
+            if missing:
+                raise ConfigError(f"--merge: {directory!r} has no runs of {', '.join(missing)}")
+            runs = runs[runs["controller"].isin(names)]
         frames.append(runs)
     runs = pd.concat(frames, ignore_index=True)
     twice = runs.duplicated(KEY, keep=False)
@@ -106,7 +114,7 @@ def merged_runs(directories: list[str], seed: int) -> tuple[pd.DataFrame, dict]:
         "controllers": list(dict.fromkeys(runs["controller"])),
         "winds": list(dict.fromkeys(runs["wind"])),
         "runs": str(low) if low == high else f"{low}-{high}",
-        "merged_from": directories,
+        "merged_from": list(directories),
     }
     return runs, merged
 

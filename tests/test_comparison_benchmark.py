@@ -113,6 +113,13 @@ def test_merged_campaigns_are_reported_together_and_refused_when_they_do_not_pai
     capsys.readouterr()
     assert bench.main(["--merge", f"{a},{c}", "--seed", "5", "--out", str(tmp_path / "x")]) == 2
     assert "seed 6, not 5" in capsys.readouterr().err
+    # DIR=NAME takes only those controllers of a directory; a name it lacks is refused.
+    runs, _ = bench.merged_runs([f"{a}=capf-improved", str(b)], 5)
+    assert sorted(set(runs["controller"])) == ["capf-improved", "hold-trim"]
+    runs, _ = bench.merged_runs([f"{a}=capf-improved"], 5)
+    assert set(runs["controller"]) == {"capf-improved"}
+    assert bench.main(["--merge", f"{a}=lqr", "--seed", "5", "--out", str(tmp_path / "z")]) == 2
+    assert "no runs of lqr" in capsys.readouterr().err
     shutil.copytree(a, tmp_path / "a_copy")  # the same runs under another name
     argv = ["--merge", f"{a},{tmp_path / 'a_copy'}", "--seed", "5", "--out", str(tmp_path / "y")]
     assert bench.main(argv) == 2
