@@ -43,7 +43,12 @@ from carrier_landing.errors import CarrierLandingError
 from carrier_landing.output import write_text
 
 FACTORS = ("state", "deck", "wind", "horizon")
-METRICS = {"rmse_m": "RMSE", "landing_error_m": "landing error", "tracking_cost": "tracking cost"}
+# column -> (label, display scale, unit)
+METRICS = {
+    "rmse_m": ("RMSE", 1000.0, "mm"),
+    "landing_error_m": ("landing error", 1000.0, "mm"),
+    "tracking_cost": ("tracking cost", 1.0, ""),
+}
 BCA_MIN = 20  # as the comparison: BCa from 20 runs, Student t below
 
 
@@ -62,6 +67,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default="results/bound_factorial")
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="fly nothing: report the folders under --out as they are",
+    )
     return parser.parse_args(argv)  # fmt: skip
 
 
@@ -86,9 +96,18 @@ def interval(values: np.ndarray, rng: np.random.Generator) -> tuple[float, float
     return paired_t_interval(values)
 
 
-def _mm(triple) -> str:
-    mean, low, high = (1000.0 * v for v in triple)
-    return f"{mean:+.1f} [{low:+.1f}, {high:+.1f}]"
+def _shown(triple, scale: float) -> str:
+    mean, low, high = (scale * v for v in triple)
+    digits = 1 if scale > 1 else 3
+    return f"{mean:+.{digits}f} [{low:+.{digits}f}, {high:+.{digits}f}]"
+
+
+def read(args) -> tuple[dict, pd.DataFrame | None]:
+    """The runs of every cell's folder and of the causal folder (``None`` if absent)."""
+    out = Path(args.out)
+    runs = {cell: read_campaign(out / cell_name(cell)) for cell in cells(FACTORS)}
+    causal = read_campaign(out / "causal") if (out / "causal").is_dir() else None
+    return runs, causal
 
 
 def fly(args, log=print) -> tuple[dict, pd.DataFrame | None]:
@@ -127,23 +146,27 @@ def report(args, runs: dict, causal: pd.DataFrame | None) -> str:
     rng = np.random.default_rng(args.seed)
     lines = [
         f"`lqr-bound` factorial, {args.scenario} scenario, seed {args.seed}, {args.runs} runs "
-        f"per cell; horizon: {args.short} -> {args.long} steps. Values in mm; intervals 95 %, "
-        f"over the runs every cell landed (BCa from {BCA_MIN} runs, Student t below).",
+        f"per cell; horizon: {args.short} -> {args.long} steps. Lengths in mm, the tracking "
+        f"cost as it is; intervals 95 %, over the runs every cell landed (BCa from {BCA_MIN} "
+        "runs, Student t below). A part or effect is what switching the factor on gains "
+        "(positive: the metric falls).",
         "",
     ]
     for wind in winds:
-        lines += [f"### {wind} wind", "", "| cell | landed | RMSE [mm] | landing error [mm] |",
-                  "|---|---:|---:|---:|"]  # fmt: skip
+        lines += [f"### {wind} wind", "",
+                  "| cell | landed | RMSE [mm] | landing error [mm] | tracking cost |",
+                  "|---|---:|---:|---:|---:|"]  # fmt: skip
         values = {m: {c: _column(runs[c], wind, m, args.runs) for c in runs} for m in METRICS}
         for cell in cells(FACTORS):
             landed = int(np.isfinite(values["rmse_m"][cell]).sum())
             lines.append(
                 f"| {cell_name(cell)} | {landed}/{args.runs} | "
                 f"{1000 * np.nanmean(values['rmse_m'][cell]):.1f} | "
-                f"{1000 * np.nanmean(values['landing_error_m'][cell]):.1f} |"
+                f"{1000 * np.nanmean(values['landing_error_m'][cell]):.1f} | "
+                f"{np.nanmean(values['tracking_cost'][cell]):.3f} |"
             )
         lines.append("")
-        for metric, label in METRICS.items():
+        for metric, (label, scale, unit) in METRICS.items():
             v = values[metric]
             keep = np.all([np.isfinite(v[c]) for c in v], axis=0)
             v = {c: a[keep] for c, a in v.items()}
@@ -151,17 +174,19 @@ def report(args, runs: dict, causal: pd.DataFrame | None) -> str:
             gap = interval(v[none] - v[full], rng)
             parts = shapley_parts(v, FACTORS)
             effects = main_effects(v, FACTORS)
+            digits = 1 if scale > 1 else 3
+            head = f" [{unit}]" if unit else ""
             lines += [
                 f"**{label}**, {int(keep.sum())} runs every cell landed: causal LQR "
-                f"{1000 * v[none].mean():.1f}, full bound {1000 * v[full].mean():.1f}, "
-                f"gap {_mm(gap)}.",
+                f"{scale * v[none].mean():.{digits}f}, full bound "
+                f"{scale * v[full].mean():.{digits}f}, gap {_shown(gap, scale)}.",
                 "",
-                "| factor | Shapley part of the gap [mm] | main effect [mm] |",
+                f"| factor | Shapley part of the gap{head} | main effect{head} |",
                 "|---|---:|---:|",
             ]
             for f in FACTORS:
-                lines.append(f"| {f} | {_mm(interval(parts[f], rng))} | "
-                             f"{_mm(interval(effects[f], rng))} |")  # fmt: skip
+                lines.append(f"| {f} | {_shown(interval(parts[f], rng), scale)} | "
+                             f"{_shown(interval(effects[f], rng), scale)} |")  # fmt: skip
             if causal is not None:
                 for name in dict.fromkeys(causal["controller"]):
                     y = _column(causal[causal["controller"] == name], wind, metric, args.runs)
@@ -169,7 +194,7 @@ def report(args, runs: dict, causal: pd.DataFrame | None) -> str:
                     d = interval(y[both] - _column(runs[none], wind, metric, args.runs)[both],
                                  rng)  # fmt: skip
                     lines.append(f"| {name} minus causal LQR ({int(both.sum())} runs) | "
-                                 f"{_mm(d)} | |")  # fmt: skip
+                                 f"{_shown(d, scale)} | |")  # fmt: skip
             lines.append("")
     return "\n".join(lines)
 
@@ -178,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     start = time.perf_counter()
     try:
-        runs, causal = fly(args)
+        runs, causal = read(args) if args.report_only else fly(args)
     except CarrierLandingError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
