@@ -89,9 +89,9 @@ SPACES: dict[str, tuple[Parameter, ...]] = {
         Parameter("apc_crossover_radps", 0.2, 0.6),
     ),
     "nmpc-sqp": (
-        Parameter("horizon", 8, 50, integer=True),
+        Parameter("horizon", 8, 40, integer=True),
         Parameter("control_horizon", 1, 6, integer=True),
-        Parameter("sqp_iterations", 1, 3, integer=True),
+        Parameter("sqp_iterations", 1, 2, integer=True),
     ),
 }
 
