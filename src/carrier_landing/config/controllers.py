@@ -47,7 +47,19 @@ class StateConstraints(_Strict):
     n_z_max_g: float = Field(2.5, ge=1.0, le=10.0, description="soft load-factor limit (above)")
 
 
-class CapfConfig(_Strict):
+class _Moves(_Strict):
+    """Settings with a prediction horizon and fewer or as many moves."""
+
+    @model_validator(mode="after")
+    def _horizons(self):
+        if self.control_horizon > self.horizon:
+            raise ValueError(
+                f"control_horizon ({self.control_horizon}) must not exceed horizon ({self.horizon})"
+            )
+        return self
+
+
+class CapfConfig(_Moves):
     """Settings of one CAPF controller (paper Section 4, Table 3)."""
 
     num_particles: int = Field(50, ge=2, le=100_000, description="N")
@@ -84,11 +96,7 @@ class CapfConfig(_Strict):
     )
 
     @model_validator(mode="after")
-    def _horizons(self) -> CapfConfig:
-        if self.control_horizon > self.horizon:
-            raise ValueError(
-                f"control_horizon ({self.control_horizon}) must not exceed horizon ({self.horizon})"
-            )
+    def _jitter(self) -> CapfConfig:
         if any(v < 0 for v in self.state_jitter):
             raise ValueError(f"state_jitter must be >= 0; got {self.state_jitter}")
         return self
@@ -98,7 +106,7 @@ def _traditional_capf() -> CapfConfig:
     return CapfConfig(sampling_std_delta_e_rad=0.05, sampling_std_delta_t=0.05)
 
 
-class GradientNmpcConfig(_Strict):
+class GradientNmpcConfig(_Moves):
     """The gradient-based NMPC baseline (``nmpc-ipopt``, ``nmpc-rti``)."""
 
     horizon: int = Field(8, ge=1, le=500, description="prediction horizon H_p, steps")
@@ -109,16 +117,8 @@ class GradientNmpcConfig(_Strict):
     max_cpu_time_s: float = Field(1.0, gt=0.0, le=60.0, description="IPOPT time limit")
     warm_start: bool = Field(True, description="start from the shifted previous solution")
 
-    @model_validator(mode="after")
-    def _horizons(self) -> GradientNmpcConfig:
-        if self.control_horizon > self.horizon:
-            raise ValueError(
-                f"control_horizon ({self.control_horizon}) must not exceed horizon ({self.horizon})"
-            )
-        return self
 
-
-class SqpNmpcConfig(_Strict):
+class SqpNmpcConfig(_Moves):
     """The condensed SQP NMPC (``nmpc-sqp``, ``carrier_landing.control.gradient.sqp``): the
     gradient NMPC's problem in single shooting, a dense QP per iteration."""
 
@@ -141,14 +141,6 @@ class SqpNmpcConfig(_Strict):
     slack_quadratic: float = Field(
         1e6, gt=0.0, le=1e12, description="rho_2: the margins' slack, quadratic weight"
     )
-
-    @model_validator(mode="after")
-    def _horizons(self) -> SqpNmpcConfig:
-        if self.control_horizon > self.horizon:
-            raise ValueError(
-                f"control_horizon ({self.control_horizon}) must not exceed horizon ({self.horizon})"
-            )
-        return self
 
 
 class OracleConfig(GradientNmpcConfig):

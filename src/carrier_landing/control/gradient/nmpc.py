@@ -101,6 +101,25 @@ def rti_options(config) -> dict:
     }
 
 
+def held_wind(observation: Observation, horizon: int) -> np.ndarray:
+    """The observed wind held over a horizon: ``(H + 1, 2)``, what a causal NMPC knows."""
+    now = [float(observation.wind_x_mps), float(observation.wind_h_mps)]
+    return np.tile(now, (horizon + 1, 1))
+
+
+def horizon_inputs(state, last_control, deck_m, wind, horizon: int) -> np.ndarray:
+    """The NLP's parameter vector (state, last control, deck term, wind per step), the
+    deck term's and the wind's shapes checked against the horizon."""
+    wind = np.asarray(wind, dtype=float)
+    if wind.shape != (horizon + 1, 2) or np.shape(deck_m) != (horizon + 1,):
+        raise ValueError(
+            f"wind must be ({horizon + 1}, 2) and deck_m ({horizon + 1},); "
+            f"got {wind.shape} and {np.shape(deck_m)}"
+        )
+    return np.concatenate([np.asarray(state, float), np.asarray(last_control, float),
+                           deck_m, wind.ravel()])  # fmt: skip
+
+
 def stage_terms(state, control, previous_control, deck_m, wind_x, wind_h, problem, aircraft):
     """The stage cost (with the soft load limit where it is on) and the state margins of
     one horizon step, on CasADi symbols: the terms every gradient NMPC sums."""
@@ -251,8 +270,7 @@ class GradientNMPC:
     def step(self, observation: Observation):
         """Solve at the measured state, the observed wind held over the horizon; returns
         ``(control, info)``."""
-        now = [float(observation.wind_x_mps), float(observation.wind_h_mps)]
-        wind = np.tile(now, (self._h + 1, 1))
+        wind = held_wind(observation, self._h)
         return self.solve(
             observation.state, observation.last_control, observation.deck_prediction_m, wind
         )
@@ -267,13 +285,8 @@ class GradientNMPC:
         start = time.perf_counter()
         state = np.asarray(state, dtype=float)
         last = np.asarray(last_control, dtype=float)
+        params = horizon_inputs(state, last, deck_m, wind, self._h)
         wind = np.asarray(wind, dtype=float)
-        if wind.shape != (self._h + 1, 2) or np.shape(deck_m) != (self._h + 1,):
-            raise ValueError(
-                f"wind must be ({self._h + 1}, 2) and deck_m ({self._h + 1},); "
-                f"got {wind.shape} and {np.shape(deck_m)}"
-            )
-        params = np.concatenate([state, last, deck_m, wind.ravel()])
         guess = self._initial_guess(state, last, wind, shift)
         args = {
             "x0": guess,

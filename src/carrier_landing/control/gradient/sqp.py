@@ -48,7 +48,7 @@ import casadi as ca
 import numpy as np
 
 from carrier_landing.aircraft.integrate import rk4_tuple
-from carrier_landing.control.gradient.nmpc import stage_terms
+from carrier_landing.control.gradient.nmpc import held_wind, horizon_inputs, stage_terms
 from carrier_landing.control.interface import PREDICTIVE_ONLY, ControllerSetup, Observation
 from carrier_landing.control.problem import project_control
 
@@ -190,8 +190,7 @@ class CondensedSqp:
 
     def step(self, observation: Observation):
         """Solve at the measured state, the observed wind held over the horizon."""
-        now = [float(observation.wind_x_mps), float(observation.wind_h_mps)]
-        wind = np.tile(now, (self._h + 1, 1))
+        wind = held_wind(observation, self._h)
         return self.solve(
             observation.state, observation.last_control, observation.deck_prediction_m, wind
         )
@@ -201,13 +200,7 @@ class CondensedSqp:
         wind ``wind`` (``(H + 1, 2)``); returns ``(control, info)``."""
         start = time.perf_counter()
         last = np.asarray(last_control, dtype=float)
-        wind = np.asarray(wind, dtype=float)
-        if wind.shape != (self._h + 1, 2) or np.shape(deck_m) != (self._h + 1,):
-            raise ValueError(
-                f"wind must be ({self._h + 1}, 2) and deck_m ({self._h + 1},); "
-                f"got {wind.shape} and {np.shape(deck_m)}"
-            )
-        params = np.concatenate([np.asarray(state, float), last, deck_m, wind.ravel()])
+        params = horizon_inputs(state, last, deck_m, wind, self._h)
         u = self._start(last)
         iterations, result = 0, None
         for _ in range(self.config.sqp_iterations):
@@ -249,8 +242,7 @@ class CondensedSqp:
 
     def planned_states(self, state, last_control, deck_m, wind) -> np.ndarray:
         """The states ``X_1 .. X_H`` of the current plan rolled out from ``state``."""
-        params = np.concatenate([np.asarray(state, float), np.asarray(last_control, float),
-                                 deck_m, np.asarray(wind, float).ravel()])  # fmt: skip
+        params = horizon_inputs(state, last_control, deck_m, wind, self._h)
         u = self._plan if self._plan is not None else np.tile(last_control, self._hc)
         return np.asarray(self._states(u, params), dtype=float)
 
