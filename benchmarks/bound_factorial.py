@@ -188,13 +188,14 @@ def report(args, runs: dict, causal: pd.DataFrame | None) -> str:
                 lines.append(f"| {f} | {_shown(interval(parts[f], rng), scale)} | "
                              f"{_shown(interval(effects[f], rng), scale)} |")  # fmt: skip
             if causal is not None:
+                lines += ["", f"| controller minus causal LQR{head} (positive: worse) | runs |",
+                          "|---|---:|"]  # fmt: skip
                 for name in dict.fromkeys(causal["controller"]):
                     y = _column(causal[causal["controller"] == name], wind, metric, args.runs)
                     both = np.isfinite(y) & keep
                     d = interval(y[both] - _column(runs[none], wind, metric, args.runs)[both],
                                  rng)  # fmt: skip
-                    lines.append(f"| {name} minus causal LQR ({int(both.sum())} runs) | "
-                                 f"{_shown(d, scale)} | |")  # fmt: skip
+                    lines.append(f"| {name}: {_shown(d, scale)} | {int(both.sum())} |")
             lines.append("")
     return "\n".join(lines)
 

@@ -58,8 +58,8 @@ def test_the_state_preview_gains_are_the_batch_optimum():
 def test_the_wind_feedforward_is_the_optimum_for_the_previewed_wind():
     """The command from a previewed wind equals the batch optimum for the disturbances that
     wind makes over the preview (``G`` times the change of ``W_h + tan(gamma_ref) W_x``
-    from now, ``J dW`` at each change), plus the held last value after it through the
-    causal design's own tail gain ``K_inf - sum_j K_j``."""
+    from now, ``J dW`` at each change), plus the last previewed wind held after it (the
+    one the jumps reached) through the causal design's own tail gain ``K_inf - sum_j K_j``."""
     bound = _bound(preview_steps=30)
     d, tan = bound.design, bound.problem.tan_gamma_ref
     rng = np.random.default_rng(5)
@@ -68,7 +68,7 @@ def test_the_wind_feedforward_is_the_optimum_for_the_previewed_wind():
     jump = wind_jump(bound.trim.theta_rad, d.a.shape[0])
     e = np.zeros((120, d.a.shape[0]))
     e[:30] = d.g[:, 0] * (kinematic[:30] - kinematic[0])[:, None] + np.diff(wind, axis=0) @ jump.T
-    tail = (d.k_inf - d.preview.sum(axis=0)) * (kinematic[29] - kinematic[0])
+    tail = (d.k_inf - d.preview.sum(axis=0)) * (kinematic[30] - kinematic[0])
     expected = batch_first_move(d, np.zeros(d.a.shape[0]), e) - tail
     np.testing.assert_allclose(-bound._wind_feedforward(wind), expected, rtol=1e-7, atol=1e-10)
 

@@ -92,7 +92,7 @@ def test_compare_counts_the_discordant_pairs_and_pairs_the_means():
     table = compare(_campaign(), reference="ref", interval="t")
     row = table[table["controller"] == "ctl"].iloc[0]
     assert row["paired_runs"] == 29  # run 29 errored
-    assert (row["landed_only_controller"], row["landed_only_reference"]) == (2, 1)
+    assert (row["succeeded_only_controller"], row["succeeded_only_reference"]) == (2, 1)
     assert row["mcnemar_p"] == pytest.approx(_two_sided_binomial(2, 3))
     assert row["pairs"] == 26  # 29 minus runs 3, 5, 6
     both = [r for r in range(29) if r not in (3, 5, 6)]
@@ -135,3 +135,14 @@ def test_the_table_marks_what_survives_holm():
     line = next(t for t in text.splitlines() if t.startswith("| ctl"))
     assert "+20.0 (" in line and ")*" in line  # the landing-error difference, marked
     assert "2 / 1 (p 1)" in line  # the McNemar cell, not marked
+
+
+def test_a_bolter_lands_but_is_no_success_for_mcnemar():
+    """With the carrier's count stored, success is a trap: a landed bolter is discordant."""
+    frame = _campaign()
+    frame["outcome"] = np.where(frame["status"] == "landed", "trap", "wave_off")
+    bolters = (frame["controller"] == "ctl") & frame["run"].isin([10, 11, 12])
+    frame.loc[bolters, "outcome"] = "bolter"  # status stays "landed"
+    row = compare(frame, reference="ref", interval="t").set_index("controller").loc["ctl"]
+    assert (row["succeeded_only_controller"], row["succeeded_only_reference"]) == (2, 4)
+    assert row["pairs"] == 26  # the paired metrics stay over the runs both landed

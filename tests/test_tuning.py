@@ -71,12 +71,28 @@ def test_a_run_that_does_not_trap_costs_the_failure_cost():
     assert run_cost({"outcome": "trap", "tracking_cost": math.nan}) == FAILURE_COST
 
 
-def test_the_search_keeps_the_lowest_score():
+def test_the_search_keeps_the_lowest_confirmed_score():
+    """Four candidates on 2 runs; the 3 best flown again on 2 fresh runs; the pick is the
+    lowest mean over the 4, and the scores are the means of the runs' costs."""
     short = with_overrides(named_scenario("paper"), {"initial_x_m": -250.0})
-    result = tune(short, "lqr", budget=3, runs=2, wind="light", seed=5, log=lambda _: None)
-    scores = result.history["score"].to_numpy()
-    assert len(scores) == 3 and np.all(np.isfinite(scores))
-    assert result.best_score == scores.min() and result.default_score == scores[0]
-    best_row = result.history.iloc[int(np.argmin(scores))]
+    result = tune(short, "lqr", budget=4, runs=2, wind="light", seed=5, log=lambda _: None)
+    h = result.history
+    assert len(h) == 4 and np.all(np.isfinite(h["score"]))
+    finalists = h["confirmed_score"].notna()
+    assert finalists.sum() == 3
+    assert set(h.index[finalists]) == set(h["score"].nsmallest(3).index)
+    assert (h.loc[finalists, "runs_flown"] == 4).all() and (
+        h.loc[~finalists, "runs_flown"] == 2
+    ).all()
+    assert result.best_score == h["confirmed_score"].min()
+    best_row = h.loc[h["confirmed_score"].idxmin()]
     assert result.best == {k: best_row[k] for k in result.best}
-    assert (result.history["traps"] <= 2).all()
+    assert (h["step_time_p95_ms"] > 0).all()
+
+
+def test_a_candidate_over_the_real_time_budget_scores_the_failure_cost():
+    from carrier_landing.campaign.tuning import _scores
+
+    costs = np.array([[1.0, 2.0], [0.5, 0.7]])
+    p95 = np.array([[5.0, 6.0], [25.0, 30.0]])  # the second takes more than 20 ms a step
+    np.testing.assert_allclose(_scores(costs, p95, 20.0), [1.5, FAILURE_COST])

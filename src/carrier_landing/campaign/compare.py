@@ -22,9 +22,12 @@ Which runs each statistic is over:
   (mean and lowest) of the runs that crossed the ramp. Campaigns stored before the count
   have none (``nan``).
 * Success, paired: over every run index both flew (``paired_runs``), the discordant pairs
-  (``landed_only_controller``: the controller landed and the reference did not;
-  ``landed_only_reference``: the other way) and the exact McNemar p-value
-  (:func:`~carrier_landing.campaign.stats.mcnemar_exact`) that the two land equally often.
+  (``succeeded_only_controller``: the controller's pass succeeded and the reference's did
+  not; ``succeeded_only_reference``: the other way) and the exact McNemar p-value
+  (:func:`~carrier_landing.campaign.stats.mcnemar_exact`) that the two succeed equally
+  often. A success is what the carrier counts one, a trap, where the runs carry the
+  carrier's count (a bolter or a hard landing lands but is no success); ``landed`` for
+  runs stored before it.
 * Paired differences, controller minus reference, of landing error, RMSE and tracking
   cost: over the run indices where **both** landed; the cell's and the reference's means
   over exactly those pairs (``*_pair_mean``, ``*_reference_pair_mean``: the difference is
@@ -221,12 +224,21 @@ def _interval(d: pd.Series, method: str, rng: np.random.Generator, level: float)
     return bootstrap_mean_interval(d.to_numpy(), rng, level=level)
 
 
+def _succeeded(g: pd.DataFrame) -> pd.Series:
+    """Per flown run (errors left out), by run index: a trap where the carrier's count is
+    stored, else landed."""
+    flown = g[g["status"] != Status.ERROR].set_index("run")
+    if "outcome" in flown.columns and flown["outcome"].notna().all():
+        return flown["outcome"] == "trap"
+    return flown["status"] == Status.LANDED
+
+
 def _paired(g, ref, key, seed: int, method: str, level: float) -> dict[str, float]:
     out: dict[str, float] = {
         "pairs": np.nan,
         "paired_runs": np.nan,
-        "landed_only_controller": np.nan,
-        "landed_only_reference": np.nan,
+        "succeeded_only_controller": np.nan,
+        "succeeded_only_reference": np.nan,
         "mcnemar_p": np.nan,
     }
     for name, (_, unit) in PAIRED_METRICS.items():
@@ -235,15 +247,15 @@ def _paired(g, ref, key, seed: int, method: str, level: float) -> dict[str, floa
         out[f"{name}_diff_p"] = np.nan
     if ref is None:  # the reference's own row, or a cell the reference did not fly
         return out
-    mine = g[g["status"] != Status.ERROR].set_index("run")["status"] == Status.LANDED
-    theirs = ref[ref["status"] != Status.ERROR].set_index("run")["status"] == Status.LANDED
+    mine, theirs = _succeeded(g), _succeeded(ref)
     both = mine.index.intersection(theirs.index)
     mine, theirs = mine.loc[both].to_numpy(), theirs.loc[both].to_numpy()
     only_mine, only_theirs = int((mine & ~theirs).sum()), int((theirs & ~mine).sum())
     out["paired_runs"] = int(both.size)
-    out["landed_only_controller"], out["landed_only_reference"] = only_mine, only_theirs
+    out["succeeded_only_controller"], out["succeeded_only_reference"] = only_mine, only_theirs
     out["mcnemar_p"] = mcnemar_exact(only_mine, only_theirs)
-    out["pairs"] = int((mine & theirs).sum())
+    landed = g[g["status"] == Status.LANDED]["run"].to_numpy()
+    out["pairs"] = int(np.isin(landed, ref[ref["status"] == Status.LANDED]["run"]).sum())
     for name, (column, unit) in PAIRED_METRICS.items():
         d = paired_differences(g, ref, column)
         ref_values = _numbers(ref.set_index("run").loc[d.index], column)

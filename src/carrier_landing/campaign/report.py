@@ -63,7 +63,7 @@ COLUMNS = [
     "landing_error_mean_m", "landing_error_std_m", "rmse_mean_m", "rmse_std_m",
     "paper_landing_error_m", "paper_rmse_m",
     "tracking_cost_mean", "tracking_cost_std",
-    "paired_runs", "landed_only_controller", "landed_only_reference", "mcnemar_p",
+    "paired_runs", "succeeded_only_controller", "succeeded_only_reference", "mcnemar_p",
     "mcnemar_p_holm", "pairs",
     *(f"{name}_{part}{unit}" for name, (_, unit) in PAIRED_METRICS.items()
       for part in ("pair_mean", "reference_pair_mean", "diff", "diff_ci_low", "diff_ci_high")),

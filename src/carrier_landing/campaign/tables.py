@@ -136,8 +136,8 @@ def columns(reference: str, with_paper: bool) -> list[Column]:
         Column("Tracking cost", f"Δ vs {reference} (95\u00a0%\u00a0CI)",
                f"Δ tracking cost vs {reference} (95 % CI)",
                lambda r: _paired(r, "tracking_cost", "", 1.0, 3)),
-        Column("", "Landed only: this / reference (McNemar p)",
-               "Landed only: this / reference (McNemar p)", _discordant),
+        Column("", "Succeeded only: this / reference (McNemar p)",
+               "Succeeded only: this / reference (McNemar p)", _discordant),
         Column("", "Touchdown x − x_d, m (mean ± sd)", "Touchdown x − x_d, m (mean ± sd)",
                lambda r: mean_sd(r["touchdown_dispersion_mean_m"],
                                  r["touchdown_dispersion_std_m"], 2)),
@@ -177,7 +177,7 @@ def _paired(row, name: str, unit: str = "_m", scale: float = MM, decimals: int =
 def _discordant(row) -> str:
     if row["controller"] == row["reference"] or not _ok(row.get("mcnemar_p")):
         return ""
-    return (f"{row['landed_only_controller']:.0f} / {row['landed_only_reference']:.0f} "
+    return (f"{row['succeeded_only_controller']:.0f} / {row['succeeded_only_reference']:.0f} "
             f"(p {row['mcnemar_p']:.2g}){_holm_mark(row, 'mcnemar_p')}")  # fmt: skip
 
 

@@ -17,7 +17,16 @@ and flight-path errors and the control activity with the scenario's weights,
 counting :data:`FAILURE_COST`. The cost function is the problem's, not a controller's
 parameter, so it is not tuned.
 
-**Budget.** ``budget`` candidates of ``runs`` landings each, the same for every controller.
+A candidate whose step time (the mean over its runs of each run's 95th percentile) exceeds
+the control period is outside the real-time budget and scores :data:`FAILURE_COST`.
+
+**Budget.** ``budget`` candidates of ``runs`` landings each, the same for every controller,
+then a **confirmation**: the :data:`CONFIRM` best are flown again on ``runs`` fresh tuning
+landings (run indices ``runs .. 2 runs - 1`` of the tuning seed) and the one with the
+lowest score over all ``2 runs`` is chosen, so that the pick is less the luck of 8 runs.
+The same for every controller: the budget is counted in landings, not in compute (a
+sampling controller's landing costs more than an LQR's), and a search space of five
+settings is covered more thinly by 16 points than one of two (stated with the results).
 """
 
 from __future__ import annotations
@@ -41,6 +50,7 @@ from carrier_landing.simulation.setup import build_run
 # A run that does not trap (a wave-off, a bolter, a crash): about 50 times a landed run's
 # tracking cost in severe wind; a failed run outweighs any accuracy gained elsewhere.
 FAILURE_COST = 100.0
+CONFIRM = 3  # candidates flown again on fresh tuning seeds
 
 
 class Parameter(NamedTuple):
@@ -143,21 +153,30 @@ def run_cost(summary: dict) -> float:
     return float(cost)
 
 
-def _fly(task) -> tuple[int, int, float, str]:
+def _fly(task) -> tuple[int, int, float, str, float]:
     data, controller, candidate, run, seed = task
     scenario = ScenarioConfig.model_validate(data)
     summary = simulate(scenario, seed, controller).summary
-    return candidate, run, run_cost(summary), str(summary.get("outcome"))
+    p95 = (summary.get("step_time_ms") or {}).get("p95")
+    return (candidate, run, run_cost(summary), str(summary.get("outcome")),
+            float("nan") if p95 is None else float(p95))  # fmt: skip
+
+
+def _flights(tasks: list, workers: int) -> list:
+    if workers:
+        with ProcessPoolExecutor(workers) as pool:
+            return list(pool.map(_fly, tasks, chunksize=1))
+    return [_fly(t) for t in tasks]
 
 
 class TuningResult(NamedTuple):
     """The search: each candidate's settings and score, the default's and the best's."""
 
     controller: str
-    history: pd.DataFrame  # one row per candidate: its settings, score, traps
+    history: pd.DataFrame  # per candidate: settings, score, confirmed score, traps, step time
     best: dict
-    best_score: float
-    default_score: float
+    best_score: float  # over the 2 runs landings of the confirmation
+    default_score: float  # the default's, confirmed where it was a finalist
 
 
 def tune(scenario: ScenarioConfig, controller: str, budget: int, runs: int, wind: str,
@@ -171,21 +190,41 @@ def tune(scenario: ScenarioConfig, controller: str, budget: int, runs: int, wind
     base = with_overrides(scenario, {"environment.wind.scale": wind})
     scenarios = [with_settings(base, controller, t) for t in trials]  # all validated first
     warm_up(build_run(scenarios[0], 0, controller))  # the kernels compiled once, here
-    tasks = [(s.model_dump(mode="json"), controller, i, r, run_seed(seed, wind, r))
-             for i, s in enumerate(scenarios) for r in range(runs)]  # fmt: skip
-    costs = np.full((len(trials), runs), np.nan)
-    traps = np.zeros(len(trials), dtype=int)
-    if workers:
-        with ProcessPoolExecutor(workers) as pool:
-            results = list(pool.map(_fly, tasks, chunksize=1))
-    else:
-        results = [_fly(t) for t in tasks]
-    for i, r, cost, outcome in results:
-        costs[i, r] = cost
-        traps[i] += outcome == "trap"
-    scores = costs.mean(axis=1)
-    history = pd.DataFrame(trials).assign(score=scores, traps=traps, runs=runs)
-    best = int(np.argmin(scores))
-    log(f"tuning {controller}: default {scores[0]:.4g}, best {scores[best]:.4g} "
-        f"(candidate {best} of {len(trials)})")  # fmt: skip
-    return TuningResult(controller, history, trials[best], float(scores[best]), float(scores[0]))
+
+    def tasks(candidates_, run_indices):
+        return [(scenarios[i].model_dump(mode="json"), controller, i, r,
+                 run_seed(seed, wind, r)) for i in candidates_ for r in run_indices]  # fmt: skip
+
+    n = len(trials)
+    costs = np.full((n, 2 * runs), np.nan)
+    traps = np.zeros(n, dtype=int)
+    p95 = np.full((n, 2 * runs), np.nan)
+
+    def record(results):
+        for i, r, cost, outcome, step in results:
+            costs[i, r], p95[i, r] = cost, step
+            traps[i] += outcome == "trap"
+
+    record(_flights(tasks(range(n), range(runs)), workers))
+    period_ms = 1000.0 * base.dt_s
+    search = _scores(costs[:, :runs], p95[:, :runs], period_ms)
+    finalists = [int(i) for i in np.argsort(search, kind="stable")[:CONFIRM]]
+    record(_flights(tasks(finalists, range(runs, 2 * runs)), workers))
+    final = np.full(n, np.nan)
+    final[finalists] = _scores(costs[finalists], p95[finalists], period_ms)
+    history = pd.DataFrame(trials).assign(
+        score=search, confirmed_score=final, traps=traps,
+        runs_flown=np.isfinite(costs).sum(axis=1), step_time_p95_ms=np.nanmean(p95, axis=1),
+    )  # fmt: skip
+    best = int(np.nanargmin(final))
+    default = final[0] if np.isfinite(final[0]) else search[0]
+    log(f"tuning {controller}: default {default:.4g}, best {final[best]:.4g} "
+        f"(candidate {best} of {n})")  # fmt: skip
+    return TuningResult(controller, history, trials[best], float(final[best]), float(default))
+
+
+def _scores(costs: np.ndarray, p95: np.ndarray, period_ms: float) -> np.ndarray:
+    """Each candidate's mean cost over its runs; outside the real-time budget (the mean of
+    its runs' 95th-percentile step times above the control period): FAILURE_COST."""
+    scores = np.nanmean(costs, axis=1)
+    return np.where(np.nanmean(p95, axis=1) > period_ms, FAILURE_COST, scores)

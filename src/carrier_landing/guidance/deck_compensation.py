@@ -41,12 +41,18 @@ def smooth_step(s: np.ndarray) -> np.ndarray:
     return s * s * (3.0 - 2.0 * s)
 
 
+def weights_at(schedule: DeckCompensation, x_m, x_dot_mps, ahead_s=0.0) -> np.ndarray:
+    """The weight ``w`` for an aircraft at ``x_m`` closing at ``x_dot_mps``, ``ahead_s``
+    later (arrays broadcast: a horizon's steps, or every step of a flown run)."""
+    t_go = (schedule.x_land_m - np.asarray(x_m)) / np.maximum(x_dot_mps, 1e-3) - ahead_s
+    if schedule.mode == "always":
+        return np.ones(np.shape(t_go))
+    return smooth_step((schedule.engage_time_s - t_go) / schedule.blend_time_s)
+
+
 def compensation_weights(
     schedule: DeckCompensation, x_m: float, x_dot_mps: float, dt_s: float, steps: int
 ) -> np.ndarray:
     """The weight ``w`` at horizon steps ``0 .. steps`` for an aircraft at ``x_m`` closing
     at ``x_dot_mps``."""
-    if schedule.mode == "always":
-        return np.ones(steps + 1)
-    t_go = (schedule.x_land_m - x_m) / max(x_dot_mps, 1e-3) - np.arange(steps + 1) * dt_s
-    return smooth_step((schedule.engage_time_s - t_go) / schedule.blend_time_s)
+    return weights_at(schedule, x_m, x_dot_mps, np.arange(steps + 1) * dt_s)

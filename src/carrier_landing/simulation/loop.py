@@ -333,7 +333,7 @@ def _summary(run: Run, status: Status, data, touchdown, solve_times, count: _Cou
         "status": str(status),
         **landing_metrics(data, touchdown, solve_times, run.final_window_s),
         "loads": load_metrics(data, run.dt_s),
-        "tracking_cost": tracking_cost(data, run.problem),
+        "tracking_cost": tracking_cost(data, run.problem, run.deck_compensation),
         **carrier_metrics(status, touchdown, run.environment.ship, count.waveoff_step is not None),
         "information": information(run),
         **run.labels,

@@ -12,9 +12,10 @@
 * ``tracking_cost``: the shared NMPC problem's stage cost
   (:func:`~carrier_landing.control.problem.stage_cost_and_margins`: height, speed and
   flight-path errors, pitch rate, control and its increments, with the scenario's weights)
-  evaluated on the true flight, the true deck and wind and the commands, mean per control
-  step: the one objective every controller is asked to minimise, and the benchmark's score
-  of a flight beside its carrier outcome (``docs/comparison.md``);
+  evaluated on the true flight, the true deck term (the true deck weighted by the run's
+  deck-motion compensation schedule), the true wind and the commands, mean per control
+  step: the one objective every controller is asked to minimise, and the benchmark's
+  score of a flight beside its carrier outcome (``docs/comparison.md``);
 * hard-constraint violation (the inputs, Eqs. 13-14) and soft violation (the largest
   normalised state margin, Eqs. 15-21) over the run; control total variation; step times.
 """
@@ -27,9 +28,11 @@ import numpy as np
 import pandas as pd
 from scipy.signal import periodogram
 
-from carrier_landing.aircraft.state import STATE_NAMES
+from carrier_landing.aircraft.model import inertial_velocity
+from carrier_landing.aircraft.state import STATE_NAMES, X
 from carrier_landing.control.problem import stage_cost_and_margins
 from carrier_landing.environment.ship import ShipGeometry, wire_engaged
+from carrier_landing.guidance.deck_compensation import DeckCompensation, weights_at
 from carrier_landing.kernel_cache import njit
 from carrier_landing.simulation.schema import Outcome, Status
 
@@ -113,14 +116,19 @@ def _stage_costs(states, commands, deck_m, wind, problem):
     return out
 
 
-def tracking_cost(data: pd.DataFrame, problem) -> float | None:
-    """The mean stage cost of the flight (module docstring); ``None`` below two steps."""
+def tracking_cost(data: pd.DataFrame, problem, schedule: DeckCompensation) -> float | None:
+    """The mean stage cost of the flight (module docstring); ``None`` below two steps. The
+    reference is the one the controllers are asked to track: the glide slope with the true
+    deck weighted by the run's deck-motion compensation schedule at the true range and
+    closing speed (0 far out in an ACLS schedule, ``guidance/deck_compensation.py``)."""
     if len(data) < 2:
         return None
     states = np.ascontiguousarray(data[list(STATE_NAMES)].to_numpy(float))
     commands = np.ascontiguousarray(data[["delta_e_cmd_rad", "delta_t_cmd"]].to_numpy(float))
     wind = np.ascontiguousarray(data[["wind_x_mps", "wind_h_mps"]].to_numpy(float))
-    deck = np.ascontiguousarray(data["deck_heave_m"].to_numpy(float))
+    x_dot, _ = inertial_velocity(states.T)
+    weights = weights_at(schedule, states[:, X], x_dot)
+    deck = np.ascontiguousarray(weights * data["deck_heave_m"].to_numpy(float))
     return _num(np.mean(_stage_costs(states, commands, deck, wind, problem)))
 
 

@@ -115,9 +115,12 @@ class TruthPreview:
                 f"{self._environment.step_index - 1}: query it during the step it describes"
             )
 
-    def preview(self, path_states) -> Preview:
+    def preview(self, path_states, schedule_state=None) -> Preview:
         """The truth over the next ``H`` steps along ``path_states`` (``(H, 6)``: the states
-        at steps ``k+1 .. k+H``; ``H = 0``: an empty path).
+        at steps ``k+1 .. k+H``; ``H = 0``: an empty path). ``schedule_state``: the state
+        the deck term's compensation weights are evaluated at (its range and closing speed;
+        default the true state; a bound that is not given the state passes the measured
+        one).
 
         The environment copy is stepped at each state's position, with the airspeed of the
         step before (as the loop does): the true airspeed now for step ``k+1``, then the
@@ -138,6 +141,7 @@ class TruthPreview:
                 deck[j + 1] = out[COL["deck_heave_m"]]
                 wind[j + 1] = out[COL["wind_u_mps"]], -out[COL["wind_w_mps"]]
                 airspeed = true_airspeed(path[j], wind[j + 1, 0], wind[j + 1, 1])
-        x_dot, _ = inertial_velocity(self._state)
-        weights = compensation_weights(self._schedule, self._state[X], x_dot, self._dt, steps)
+        weigh = self._state if schedule_state is None else np.asarray(schedule_state, float)
+        x_dot, _ = inertial_velocity(weigh)
+        weights = compensation_weights(self._schedule, weigh[X], x_dot, self._dt, steps)
         return Preview(self._step, self._state, frozen(deck), frozen(weights * deck), frozen(wind))

@@ -36,8 +36,11 @@ active-set solver for dense QPs) solves it, or ``qpoases``.
 * ``sqp_iterations > 1`` iterates to ``step_tolerance`` (the largest move change), a full
   SQP solve per step.
 
-A QP the solver cannot solve, or a non-finite iterate, never stops a run: the next move of
-the previous plan is applied and ``fallback`` flagged, as for ``nmpc-ipopt``.
+A QP the solver cannot solve, or a non-finite iterate, never stops a run: the iterate of
+the last QP that solved is kept, or, if none did this step, the next move of the previous
+plan is applied and ``fallback`` flagged, as for ``nmpc-ipopt``. The step's ``info``
+reports the cost and the largest margin at the iterate its last QP started from, and that
+QP's slack.
 """
 
 from __future__ import annotations
@@ -202,15 +205,14 @@ class CondensedSqp:
         last = np.asarray(last_control, dtype=float)
         params = horizon_inputs(state, last, deck_m, wind, self._h)
         u = self._start(last)
-        iterations, result = 0, None
+        iterations, result = 0, None  # result: the last QP that solved
         for _ in range(self.config.sqp_iterations):
-            result = self._qp_step(u, params, last)
-            if result is None:
+            step = self._qp_step(u, params, last)
+            if step is None:  # keep the iterate of the last QP that solved, if any
                 break
-            iterations += 1
-            du = result[0]
-            u = u + du
-            if np.max(np.abs(du)) < self.config.step_tolerance:
+            iterations, result = iterations + 1, step
+            u = u + step[0]
+            if np.max(np.abs(step[0])) < self.config.step_tolerance:
                 break
         if result is None:
             control = self._fallback(last)

@@ -28,12 +28,18 @@ an impulse ``J dW`` on the augmented state; the wind itself enters ``de_h/dt`` a
 to a known disturbance sequence ``e_j`` entering ``X_{j+1} = A X_j + B v_j + e_j`` is
 ``v_k = -K X_k - sum_j M_j e_{k+j}`` with ``M_j = (R + B'PB)^-1 B' (A_c')^j P`` (the preview
 gains of the causal design are ``K_j = M_j G``; Anderson & Moore, *Optimal Control*, 1990,
-ch. 4). Beyond the preview the last previewed wind is held (``K_inf`` minus what the
-preview covered) and no further change is assumed.
+ch. 4). Beyond the preview the last previewed wind ``W_{k+N}`` (the one the jumps have
+carried the state to) is held (``K_inf`` minus what the preview covered) and no further
+change is assumed: for a mean-reverting gust the expected wind would instead decay back
+to the mean, so a long preview holds a transient (``docs/comparison.md`` measures what the
+preview is worth under this assumption).
 
 **The wind's future** depends weakly on the path (the Dryden scales follow the height, the
-air wake the range). It is previewed along the straight line from the true state at its
-inertial velocity (:meth:`~carrier_landing.simulation.truth_preview.TruthPreview.preview`).
+air wake the range). It is previewed along the straight line from the state the bound
+feeds back (the true one only with ``true_state``) at its inertial velocity
+(:meth:`~carrier_landing.simulation.truth_preview.TruthPreview.preview`); the deck term's
+compensation weights are taken at that state's range and closing speed too, so a cell
+without the true state reads nothing of it.
 """
 
 from __future__ import annotations
@@ -134,7 +140,9 @@ class LqrBound(Lqr):
         seen = observation._replace(state=truth.state) if told.state else observation
         if not (told.deck or told.wind):
             return super().step(seen)
-        preview = truth.preview(self._path(truth.state))
+        # What is not given comes from the measurement: the path the wind is previewed
+        # along and the range and speed the deck's compensation weights are taken at.
+        preview = truth.preview(self._path(seen.state), seen.state)
         if told.deck:
             seen = seen._replace(deck_prediction_m=preview.deck_term_m)
         if not told.wind:
@@ -153,7 +161,7 @@ class LqrBound(Lqr):
         jumps = np.diff(wind[: n + 1], axis=0)
         return (
             d.preview.T @ change
-            + tail * (kinematic[n - 1] - kinematic[0])
+            + tail * (kinematic[n] - kinematic[0])
             + np.einsum("jcw,jw->c", self._jump_gains, jumps)
         )
 
