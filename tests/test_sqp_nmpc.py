@@ -88,3 +88,35 @@ def test_bad_settings_name_the_field():
         SqpNmpcConfig(horizon=4, control_horizon=5)
     with pytest.raises(ValueError, match="qp_solver"):
         SqpNmpcConfig(qp_solver="gurobi")
+
+
+def test_a_linearisation_no_move_satisfies_still_gives_a_step():
+    """Pitched 29 deg up, beyond the 20 deg limit, which the next step cannot undo: the
+    shared slack takes the violation and the QP still solves (no fallback)."""
+    x0 = _start(0.0)
+    x0[4] = 0.5
+    u, info = _sqp(8, 1, iterations=1).step(_obs(x0, np.zeros(9), WIND))
+    assert info["fallback"] == 0.0
+    assert info["slack"] > 1e-3 and info["max_state_margin"] > 0.0
+
+
+def test_the_plan_keeps_every_increment_limit():
+    """Far above the slope with the elevator's increment limited to 0.01 rad a step: the
+    plan's own moves (not only the applied one, which the loop projects anyway) step by
+    at most the limit, and reach it."""
+    tight = PROBLEM._replace(delta_e_step_max=0.01)
+    c = _sqp(25, 4, iterations=1, problem=tight)
+    c.step(_obs(_start(30.0), np.zeros(26), WIND))
+    moves = np.vstack([TRIM.control(), c._plan.reshape(4, 2)])
+    steps = np.abs(np.diff(moves, axis=0))
+    assert np.all(steps[:, 0] <= 0.01 + 1e-9)
+    assert np.all(steps[:, 1] <= tight.delta_t_step_max + 1e-9)
+    assert steps[:, 0].max() > 0.01 - 1e-6  # the limit binds
+
+
+def test_the_next_step_starts_from_the_plan_shifted():
+    c = _sqp(25, 4, iterations=1)
+    c.step(_obs(_start(1.0), np.zeros(26), WIND))
+    plan = c._plan.reshape(4, 2)
+    np.testing.assert_array_equal(c._start(TRIM.control()).reshape(4, 2),
+                                  np.vstack([plan[1:], plan[-1:]]))  # fmt: skip
