@@ -201,7 +201,7 @@ def sees(runs: pd.DataFrame) -> str | float:
     return " · ".join(
         [
             f"{r['sees_state']} state",
-            f"{r['sees_wind']} wind",
+            "no wind" if r["sees_wind"] == "none" else f"{r['sees_wind']} wind",
             f"{preview:g} s of {deck} deck" if deck else f"{preview:g} s preview",
             flag(r["sees_actuator_model"], "lags modelled", "no lag model"),
             flag(r["sees_integral"], "integral", "no integral"),
