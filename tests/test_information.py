@@ -60,3 +60,9 @@ def test_the_table_shows_it_per_cell():
     assert cell["sees"] == (
         "measured state · air-data wind · 1 s preview · lags modelled · integral"
     )
+
+
+def test_an_lqr_without_its_lag_model_says_so():
+    plain = with_overrides(named_scenario("realistic"), {"controller.lqr.actuator_model": False})
+    assert information(build_run(plain, 1, "lqr"))["actuator_model"] is False
+    assert information(build_run(named_scenario("realistic"), 1, "lqr"))["actuator_model"]

@@ -202,7 +202,8 @@ _design = lru_cache(maxsize=64)(design_lqr)  # one design per trim, problem, spe
 class Lqr:
     """The LQI baseline (module docstring); ``setup.settings`` is ``[controller.lqr]``."""
 
-    # The lags as design states, the integral of the path error.
+    # The integral of the path error; the lags as design states unless the spec drops them
+    # (set per design in __init__).
     knowledge = Knowledge(actuator_model=True, integral=True)
 
     info_names = ("lqr_integral_ms", "lqr_preview_delta_e_rad", "lqr_wind_delta_e_rad")
@@ -221,6 +222,7 @@ class Lqr:
             setup.actuators,
         )
         d = self.design
+        self.knowledge = Knowledge(actuator_model=d.spec.actuator_model, integral=True)
         self.horizon = d.spec.preview_steps
         self._n = d.model.a_d.shape[0]
         self._lag_rows = slice(len(GLIDE_PATH_STATES), self._n)
