@@ -61,6 +61,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"--seed {args.seed} is the comparison's: tune on other seeds")
         controllers = parse_list(args.controllers, tuple(SPACES), "--controllers")
         scenario = load_scenario(None, args.scenario)
+        out.mkdir(parents=True, exist_ok=True)
         best = {}
         for controller in controllers:
             result = tune(scenario, controller, args.budget, args.runs, args.wind, args.seed,

@@ -96,3 +96,28 @@ def test_a_candidate_over_the_real_time_budget_scores_the_failure_cost():
     costs = np.array([[1.0, 2.0], [0.5, 0.7]])
     p95 = np.array([[5.0, 6.0], [25.0, 30.0]])  # the second takes more than 20 ms a step
     np.testing.assert_allclose(_scores(costs, p95, 20.0), [1.5, FAILURE_COST])
+
+
+def test_the_script_writes_each_search_and_a_tuned_scenario_file(tmp_path, capsys):
+    """benchmarks/tune_controllers.py at its smallest, into a folder that does not exist
+    yet: the search's CSV and a scenario file the comparison reads back; the comparison's
+    own seed is refused as a tuning seed."""
+    import importlib.util
+    from pathlib import Path
+
+    from carrier_landing.config import load_scenario
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "tune_controllers.py"
+    spec = importlib.util.spec_from_file_location("tune_controllers", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out = tmp_path / "new" / "tuning"
+    argv = ["--controllers", "lqr", "--budget", "2", "--runs", "1", "--wind", "light",
+            "--workers", "0", "--out", str(out)]  # fmt: skip
+    assert module.main(argv) == 0
+    assert (out / "lqr.csv").is_file()
+    tuned = load_scenario(out / "tuned.toml", "realistic")
+    assert tuned.controller.lqr.integral_frequency_radps > 0
+    capsys.readouterr()
+    assert module.main([*argv[:-2], "--seed", "2024", "--out", str(tmp_path / "x")]) == 2
+    assert "comparison's" in capsys.readouterr().err
