@@ -48,12 +48,14 @@ def test_a_two_run_comparison_writes_one_table_per_scenario_and_resumes(tmp_path
         "Realistic scenario (docs/landing.md)",
     ]
     headers = [line for line in text.splitlines() if line.startswith("| Controller")]
-    # Per scenario, Table 4 and then what a carrier counts.
-    assert len(headers) == 4 and text.count("### What a carrier counts") == 2
-    assert all("Δ landing error vs capf-improved, mm (95 % CI)" in h for h in headers[::2])
-    assert all("Boarding rate (95 % CI)" in h for h in headers[1::2])
+    # Per scenario, the verdict's summary, Table 4's every column, what a carrier counts.
+    assert len(headers) == 6 and text.count("### What a carrier counts") == 2
+    assert text.count("### Summary (the verdict's columns)") == 2
+    assert all("Trapped only: this / capf-improved (McNemar p)" in h for h in headers[::3])
+    assert all("Δ landing error vs capf-improved, mm (95 % CI)" in h for h in headers[1::3])
+    assert all("Boarding rate (95 % CI)" in h for h in headers[2::3])
     rows = [line for line in text.splitlines() if line.startswith("| capf-improved | light")]
-    assert len(rows) == 4 and all("| reference |" in r for r in rows[::2])
+    assert len(rows) == 6 and all("| reference |" in r for i, r in enumerate(rows) if i % 3 < 2)
     assert "95 % BCa bootstrap (Student t below 20 pairs) interval" in text and "--runs 2" in text
     # The campaign behind it: both scenarios, common random numbers across controllers.
     runs = pd.concat(pd.read_parquet(p) for p in sorted((out / "runs").iterdir()))

@@ -23,6 +23,7 @@ from carrier_landing.campaign.tables import (
     has_bound,
     has_carrier_count,
     markdown_carrier_table,
+    markdown_summary_table,
     markdown_table,
     scenario_title,
 )
@@ -114,6 +115,10 @@ def markdown_report(table: pd.DataFrame) -> str:
     for scenario in scenarios_of(table):
         rows = table[table["scenario"] == scenario]
         parts.append(f"## {scenario_title(scenario)}\n")
+        if has_carrier_count(rows) and "tracking_cost_mean" in rows.columns:
+            parts.append("### Summary (the verdict's columns)\n")
+            parts.append(markdown_summary_table(rows))
+            parts.append("### Every column\n")
         parts.append(markdown_table(rows, with_paper=scenario == PAPER_SCENARIO))
         if scenario == PAPER_SCENARIO:
             parts.append("Paper: " + html.unescape(PAPER_CITATION).replace("<i>", "*")

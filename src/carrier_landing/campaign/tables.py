@@ -136,8 +136,8 @@ def columns(reference: str, with_paper: bool) -> list[Column]:
         Column("Tracking cost", f"Δ vs {reference} (95\u00a0%\u00a0CI)",
                f"Δ tracking cost vs {reference} (95 % CI)",
                lambda r: _paired(r, "tracking_cost", "", 1.0, 3)),
-        Column("", "Succeeded only: this / reference (McNemar p)",
-               "Succeeded only: this / reference (McNemar p)", _discordant),
+        Column("", "Trapped only: this / reference (McNemar p)",
+               "Trapped only: this / reference (McNemar p)", _trapped_only),
         Column("", "Touchdown x − x_d, m (mean ± sd)", "Touchdown x − x_d, m (mean ± sd)",
                lambda r: mean_sd(r["touchdown_dispersion_mean_m"],
                                  r["touchdown_dispersion_std_m"], 2)),
@@ -172,13 +172,6 @@ def _paired(row, name: str, unit: str = "_m", scale: float = MM, decimals: int =
     text = difference(*row[[f"{name}_diff{unit}", f"{name}_diff_ci_low{unit}",
                             f"{name}_diff_ci_high{unit}"]], decimals, scale)  # fmt: skip
     return text + _holm_mark(row, f"{name}_diff_p") if text else text
-
-
-def _discordant(row) -> str:
-    if row["controller"] == row["reference"] or not _ok(row.get("mcnemar_p")):
-        return ""
-    return (f"{row['succeeded_only_controller']:.0f} / {row['succeeded_only_reference']:.0f} "
-            f"(p {row['mcnemar_p']:.2g}){_holm_mark(row, 'mcnemar_p')}")  # fmt: skip
 
 
 def display_rows(table: pd.DataFrame, with_paper: bool) -> tuple[list[Column], list[list[str]]]:
@@ -271,3 +264,46 @@ FLEET_FIGURES = (
     "1-wire (reported 14 Nov 2014); 10 ft (3.0 m) of hook-to-ramp clearance is the LSO "
     "NATOPS minimum."
 )
+
+
+def _trapped_only(row) -> str:
+    if row["controller"] == row["reference"] or not _ok(row.get("mcnemar_p")):
+        return ""
+    return (f"{row['succeeded_only_controller']:.0f} / {row['succeeded_only_reference']:.0f} "
+            f"(p {row['mcnemar_p']:.2g}){_holm_mark(row, 'mcnemar_p')}")  # fmt: skip
+
+
+def summary_columns(reference: str) -> list[Column]:
+    """The verdict's columns: the carrier's success paired, the tracking cost, RMSE and
+    landing error with their paired differences (Holm-marked), loads, control activity,
+    step time and what the controller sees."""
+    ci = "95\u00a0%\u00a0CI"
+    return [
+        *_cell_columns(),
+        Column("", f"Traps ({ci})", "Traps (95 % CI)",
+               lambda r: success(r["trap_rate"], r["trap_ci_low"], r["trap_ci_high"])),
+        Column("", f"Trapped only: this / {reference} (McNemar p)",
+               f"Trapped only: this / {reference} (McNemar p)", _trapped_only),
+        Column("Tracking cost", "mean", "Tracking cost",
+               lambda r: number(r["tracking_cost_mean"], 3)),
+        Column("Tracking cost", f"Δ ({ci})", f"Δ tracking cost ({ci})",
+               lambda r: _paired(r, "tracking_cost", "", 1.0, 3)),
+        Column("RMSE, mm", "mean", "RMSE, mm", lambda r: number(r["rmse_mean_m"] * MM, 1)),
+        Column("RMSE, mm", f"Δ ({ci})", f"Δ RMSE, mm ({ci})", lambda r: _paired(r, "rmse")),
+        Column("Landing error, mm", "mean", "Landing error, mm",
+               lambda r: number(r["landing_error_mean_m"] * MM, 1)),
+        Column("Landing error, mm", f"Δ ({ci})", f"Δ landing error, mm ({ci})",
+               lambda r: _paired(r, "landing_error")),
+        Column("", "n_z std, g", "n_z std, g", lambda r: number(r["n_z_std_mean_g"], 3)),
+        Column("", "Elevator TV, rad", "Elevator TV, rad",
+               lambda r: number(r["control_tv_delta_e_mean_rad"], 2)),
+        Column("", "Step time, ms", "Step time, ms", lambda r: number(r["step_time_mean_ms"], 2)),
+        Column("", "Sees", "Sees", lambda r: r["sees"] if isinstance(r.get("sees"), str) else "",
+               False),
+    ]  # fmt: skip
+
+
+def markdown_summary_table(table: pd.DataFrame) -> str:
+    """One scenario's rows in the verdict's columns (:func:`summary_columns`)."""
+    cols = summary_columns(table["reference"].iloc[0] if len(table) else "")
+    return _markdown(cols, [[c.cell(row) for c in cols] for _, row in table.iterrows()])
