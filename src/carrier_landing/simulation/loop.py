@@ -315,14 +315,17 @@ def fly(run: Run, progress: Callable[[float], None] | None = None) -> Trajectory
 
 
 def warm_up(run: Run, steps: int = 2) -> None:
-    """Fly the first ``steps`` steps of ``run`` and discard them: every compiled kernel a
-    run calls is then compiled, or loaded from Numba's on-disk cache, in this process.
+    """Fly the first ``steps`` steps of ``run``, summarise them and discard it all: every
+    compiled kernel a run calls, the summary's metrics included, is then compiled, or
+    loaded from Numba's on-disk cache, in this process.
 
     A campaign does this in the client for each of its settings before any worker starts,
     so that the workers only read the cache (processes that fill one cache at once can
     corrupt it: :mod:`carrier_landing.kernel_cache`).
     """
-    _drive(Flight(run), run, steps)
+    flight = Flight(run)
+    _drive(flight, run, steps)
+    flight.result()
 
 
 def _summary(run: Run, status: Status, data, touchdown, solve_times, count: _Counters) -> dict:
