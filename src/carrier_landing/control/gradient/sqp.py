@@ -151,11 +151,13 @@ class CondensedSqp:
         self._plan = None
         self.failures = 0
 
-    def _start(self, last: np.ndarray) -> np.ndarray:
-        if self._plan is None:
-            return np.tile(last, self._hc)
+    def _shifted(self) -> np.ndarray:
+        """The previous plan a step on: its moves from the second, the last held."""
         moves = self._plan.reshape(self._hc, 2)
-        return np.vstack([moves[1:], moves[-1:]]).ravel() if self._hc > 1 else moves.ravel()
+        return np.vstack([moves[1:], moves[-1:]]).ravel()
+
+    def _start(self, last: np.ndarray) -> np.ndarray:
+        return np.tile(last, self._hc) if self._plan is None else self._shifted()
 
     def _qp_step(self, u: np.ndarray, params: np.ndarray, last: np.ndarray):
         """One QP from ``u``: ``(du, slack, cost, max margin)``, or ``None`` if it failed."""
@@ -238,9 +240,8 @@ class CondensedSqp:
         if self._plan is None or self._hc == 1:
             self._plan = None
             return np.array(last, dtype=float)
-        moves = self._plan.reshape(self._hc, 2)
-        self._plan = np.vstack([moves[1:], moves[-1:]]).ravel()
-        return moves[1].copy()
+        self._plan = self._shifted()
+        return self._plan[:2].copy()
 
     def planned_states(self, state, last_control, deck_m, wind) -> np.ndarray:
         """The states ``X_1 .. X_H`` of the current plan rolled out from ``state``."""
