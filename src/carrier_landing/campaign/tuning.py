@@ -74,14 +74,23 @@ class Parameter(NamedTuple):
 
 # What each controller's search may move: its own design's settings, never the shared
 # problem's weights or limits (docs/comparison.md gives the reasons for each range).
-SPACES: dict[str, tuple[Parameter, ...]] = {
-    "capf-improved": (
+def _capf(spread_low: float, spread_high: float) -> tuple[Parameter, ...]:
+    """The CAPF's space: particles, horizon and moves, the move spreads, the target ESS."""
+    return (
         Parameter("num_particles", 20, 200, log=True, integer=True),
         Parameter("horizon", 6, 25, integer=True),
-        Parameter("sampling_std_delta_e_rad", 0.003, 0.03, log=True),
-        Parameter("sampling_std_delta_t", 0.003, 0.03, log=True),
+        Parameter("control_horizon", 1, 4, integer=True),
+        Parameter("sampling_std_delta_e_rad", spread_low, spread_high, log=True),
+        Parameter("sampling_std_delta_t", spread_low, spread_high, log=True),
         Parameter("target_ess_fraction", 0.05, 0.5),
-    ),
+    )
+
+
+SPACES: dict[str, tuple[Parameter, ...]] = {
+    # Each range holds the controller's default (0.01 for the improved CAPF's spreads, the
+    # traditional's 0.05).
+    "capf-improved": _capf(0.003, 0.03),
+    "capf": _capf(0.01, 0.1),
     "mppi": (
         Parameter("num_samples", 20, 200, log=True, integer=True),
         Parameter("horizon", 6, 25, integer=True),
