@@ -35,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from carrier_landing.campaign.campaign import WIND_NAMES, parse_list, run_campaign
+from carrier_landing.campaign.compare import landed_values
 from carrier_landing.campaign.factorial import cells, main_effects, shapley_parts
 from carrier_landing.campaign.stats import bootstrap_mean_interval, paired_t_interval
 from carrier_landing.campaign.store import read_campaign
@@ -136,9 +137,7 @@ def fly(args, log=print) -> tuple[dict, pd.DataFrame | None]:
 
 def _column(frame: pd.DataFrame, wind: str, metric: str, runs: int) -> np.ndarray:
     """The metric of runs ``0 .. runs-1`` of ``wind`` (nan where a run did not land)."""
-    g = frame[frame["wind"] == wind].set_index("run").reindex(range(runs))
-    values = pd.to_numeric(g[metric], errors="coerce").to_numpy(float)
-    return np.where(g["status"].to_numpy() == "landed", values, np.nan)
+    return landed_values(frame[frame["wind"] == wind], metric, runs)
 
 
 def report(args, runs: dict, causal: pd.DataFrame | None) -> str:

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from carrier_landing.campaign.campaign import run_campaign
+from carrier_landing.campaign.compare import landed_values
 from carrier_landing.campaign.stats import paired_t_interval
 from carrier_landing.campaign.store import read_campaign
 from carrier_landing.config import load_scenario, with_overrides
@@ -44,12 +45,6 @@ CELLS = [
 ]  # fmt: skip
 METRICS = (("rmse_m", 1000.0, "{:.1f}"), ("landing_error_m", 1000.0, "{:.1f}"),
            ("tracking_cost", 1.0, "{:.3f}"))  # fmt: skip
-
-
-def _values(runs, metric: str, n: int) -> np.ndarray:
-    g = runs.set_index("run").reindex(range(n))
-    values = g[metric].astype(float).to_numpy()
-    return np.where(g["status"].to_numpy() == "landed", values, np.nan)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -82,7 +77,8 @@ def main(argv: list[str] | None = None) -> int:
         runs, ref = flown[label], flown[reference[controller]]
         cells = []
         for metric, scale, fmt in METRICS:
-            mine, theirs = _values(runs, metric, args.runs), _values(ref, metric, args.runs)
+            mine = landed_values(runs, metric, args.runs)
+            theirs = landed_values(ref, metric, args.runs)
             text = fmt.format(scale * np.nanmean(mine))
             if label != reference[controller]:
                 mean, low, high = (scale * v for v in paired_t_interval(mine - theirs))

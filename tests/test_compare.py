@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 from scipy.stats import norm
 
-from carrier_landing.campaign.compare import compare, paired_differences
+from carrier_landing.campaign.compare import compare, landed_values, paired_differences
 from carrier_landing.campaign.stats import (
     bootstrap_mean_interval,
     paired_t_interval,
@@ -315,3 +315,17 @@ def test_a_bootstrap_interval_needs_twenty_pairs_below_them_it_is_students(pairs
     else:
         assert t_like != (pytest.approx(low, rel=1e-3), pytest.approx(high, rel=1e-3))
     assert cell["landing_error_diff_m"] == pytest.approx(mean)
+
+
+def test_landed_values_are_in_run_order_and_nan_unless_landed():
+    runs = pd.DataFrame(
+        [
+            _run("paper", "lqr", "light", 3, rmse_m=0.3),
+            _run("paper", "lqr", "light", 0, rmse_m=0.1),
+            _run("paper", "lqr", "light", 1, "wave_off", rmse_m=0.2),
+        ]
+    )
+    # Run 2 was not flown, run 1 waved off, run 4 is past the last flown.
+    np.testing.assert_array_equal(
+        landed_values(runs, "rmse_m", 5), [0.1, np.nan, np.nan, 0.3, np.nan]
+    )

@@ -93,6 +93,14 @@ def _mean_std(values: pd.Series) -> tuple[float, float]:
     return mean, float(values.std(ddof=1)) if len(values) > 1 else np.nan
 
 
+def landed_values(runs: pd.DataFrame, column: str, n: int) -> np.ndarray:
+    """``column`` of one cell's runs ``0 .. n-1`` in run order, nan where a run did not land
+    or was not flown (the paired arrays of a factorial or a sweep)."""
+    g = runs.set_index("run").reindex(range(n))
+    values = _numbers(g, column).to_numpy(float)
+    return np.where(g["status"].to_numpy() == Status.LANDED, values, np.nan)
+
+
 def paired_differences(cell: pd.DataFrame, reference: pd.DataFrame, column: str) -> pd.Series:
     """``column`` of ``cell`` minus that of ``reference`` run by run, over the run indices
     where both landed (indexed by run, in run order; non-finite differences dropped)."""
