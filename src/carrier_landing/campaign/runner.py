@@ -40,6 +40,7 @@ import time
 import traceback
 from collections.abc import Callable, Iterable
 
+import numba
 import numpy as np
 
 from carrier_landing.config import parse_scenario
@@ -142,6 +143,21 @@ WORKER_ENVIRONMENT = {
 }
 
 
+@contextlib.contextmanager
+def one_thread():
+    """Run the block with Numba's parallel regions on one thread (restored after): a
+    campaign's runs are its parallelism, one run per worker process, so a controller's own
+    threads would only contend with the other workers for the cores and inflate its step
+    time (a sampling controller from ``PARALLEL_MIN_PARTICLES`` on then builds its serial
+    kernel, the same numbers to round-off)."""
+    previous = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(previous)
+
+
 def run_chunk(
     scenarios: dict[str, dict],
     tasks: list[Task],
@@ -153,9 +169,10 @@ def run_chunk(
         if path not in sys.path and os.path.isdir(path):
             sys.path.insert(0, path)
     rows = []
-    for s, c, w, r in tasks:
-        rows.append(run_one(scenarios[s], c, w, r, base_seed))
-        freeze_long_lived_objects()
+    with one_thread():
+        for s, c, w, r in tasks:
+            rows.append(run_one(scenarios[s], c, w, r, base_seed))
+            freeze_long_lived_objects()
     return rows
 
 
@@ -251,8 +268,9 @@ def execute(
     if not tasks:
         return
     if scheduler is None and workers == 0:
-        for s, c, w, r in tasks:
-            on_result(run_one(scenarios[s], c, w, r, base_seed))
+        with one_thread():  # as a worker flies them: the same kernels, the same numbers
+            for s, c, w, r in tasks:
+                on_result(run_one(scenarios[s], c, w, r, base_seed))
         return
     from dask.distributed import as_completed
 

@@ -40,7 +40,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import qmc
 
-from carrier_landing.campaign.runner import run_seed
+from carrier_landing.campaign.runner import one_thread, run_seed
 from carrier_landing.config import ScenarioConfig, with_overrides
 from carrier_landing.control.registry import BUILTIN_CONTROLLERS
 from carrier_landing.errors import ConfigError
@@ -165,7 +165,8 @@ def run_cost(summary: dict) -> float:
 def _fly(task) -> tuple[int, int, float, str, float]:
     data, controller, candidate, run, seed = task
     scenario = ScenarioConfig.model_validate(data)
-    summary = simulate(scenario, seed, controller).summary
+    with one_thread():  # as a campaign flies it
+        summary = simulate(scenario, seed, controller).summary
     p95 = (summary.get("step_time_ms") or {}).get("p95")
     return (candidate, run, run_cost(summary), str(summary.get("outcome")),
             float("nan") if p95 is None else float(p95))  # fmt: skip

@@ -69,8 +69,8 @@ from carrier_landing.control.rollout import check_paired_state_barrier, paired_s
 from carrier_landing.control.sampling import (
     INPUTS_HARD,
     INPUTS_SOFT,
-    PARALLEL_MIN_PARTICLES,
     adapt_temperature,
+    uses_threads,
 )
 
 __all__ = [
@@ -97,10 +97,10 @@ def build_capf_settings(
         problem: the shared problem (its trim is the traditional prior's mean; its limits
             decide ``paired_state_barrier``).
         parallel: propagate the particles on all cores (default: when
-            ``num_particles >= PARALLEL_MIN_PARTICLES``).
+            ``num_particles >= PARALLEL_MIN_PARTICLES`` and more than one thread).
     """
     if parallel is None:
-        parallel = config.num_particles >= PARALLEL_MIN_PARTICLES
+        parallel = uses_threads(config.num_particles)
     return CapfSettings(
         num_particles=config.num_particles,
         horizon=config.horizon,

@@ -42,7 +42,7 @@ from carrier_landing.control.mppi.types import (
 )
 from carrier_landing.control.problem import input_violation
 from carrier_landing.control.rollout import check_paired_state_barrier, paired_state_barrier_exact
-from carrier_landing.control.sampling import PARALLEL_MIN_PARTICLES, adapt_temperature
+from carrier_landing.control.sampling import adapt_temperature, uses_threads
 
 __all__ = [
     "MPPI_CONTROLLER_INFO_NAMES",
@@ -62,10 +62,11 @@ def build_mppi_settings(config, problem, parallel: bool | None = None) -> MppiSe
         config: the ``[controller.mppi]`` section of the scenario.
         problem: the shared problem (its limits decide ``paired_state_barrier``).
         parallel: roll the samples out on all cores (default: when
-            ``num_samples >= PARALLEL_MIN_PARTICLES``, the CAPF's threshold).
+            ``num_samples >= PARALLEL_MIN_PARTICLES``, the CAPF's threshold, and more than one
+            thread).
     """
     if parallel is None:
-        parallel = config.num_samples >= PARALLEL_MIN_PARTICLES
+        parallel = uses_threads(config.num_samples)
     return MppiSettings(
         num_samples=config.num_samples,
         horizon=config.horizon,
