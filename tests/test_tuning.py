@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy.stats import qmc
 
@@ -36,7 +37,7 @@ def test_candidates_are_the_default_then_points_in_the_box(controller):
     assert len(trials) == 9
     section = getattr(named_scenario("paper").controller, section_of(controller))
     assert trials[0] == {p.name: getattr(section, p.name) for p in SPACES[controller]}
-    for trial in trials[1:]:
+    for trial in trials:  # the default is inside its own box too
         for p in SPACES[controller]:
             assert p.low <= trial[p.name] <= p.high
     assert candidates(controller, 9, seed=3) == trials  # the seed fixes them
@@ -90,12 +91,76 @@ def test_the_search_keeps_the_lowest_confirmed_score():
     assert (h["step_time_p95_ms"] > 0).all()
 
 
-def test_a_candidate_over_the_real_time_budget_scores_the_failure_cost():
-    from carrier_landing.campaign.tuning import _scores
+def test_the_scores_are_the_means_of_the_runs_flown_with_fresh_seeds_for_the_confirmation(
+    monkeypatch,
+):
+    """The search against a stand-in for the flights whose every cost is known: a run's
+    cost is the candidate's integral frequency plus a term of the seed and the candidate
+    (so that the confirmation can reorder the finalists); a candidate with a frequency in
+    (0.6, 0.8] waves off on odd seeds, one above 0.8 is over the real-time budget. Every
+    score, the pick, the traps and the seeds are then known by hand; on tuning seed 1 the
+    default is a finalist and the confirmation changes which finalist wins."""
+    from types import SimpleNamespace
 
-    costs = np.array([[1.0, 2.0], [0.5, 0.7]])
-    p95 = np.array([[5.0, 6.0], [25.0, 30.0]])  # the second takes more than 20 ms a step
-    np.testing.assert_allclose(_scores(costs, p95, 20.0), [1.5, FAILURE_COST])
+    from carrier_landing.campaign import tuning
+    from carrier_landing.campaign.runner import run_seed
+
+    flown = []
+
+    def term(f, s):
+        return ((s + round(f * 1e6)) % 997) / 300.0
+
+    def fake_simulate(scenario, seed, controller):
+        f = scenario.controller.lqr.integral_frequency_radps
+        flown.append((seed, scenario.environment.wind.scale))
+        summary = {
+            "outcome": "wave_off" if 0.6 < f <= 0.8 and seed % 2 else "trap",
+            "tracking_cost": f + term(f, seed),
+            "step_time_ms": {"p95": 25.0 if f > 0.8 else 1.0},
+        }
+        return SimpleNamespace(summary=summary)
+
+    monkeypatch.setattr(tuning, "simulate", fake_simulate)
+    monkeypatch.setattr(tuning, "warm_up", lambda run: None)
+    space = (Parameter("integral_frequency_radps", 0.05, 1.0),
+             Parameter("preview_steps", 8, 50, integer=True))  # fmt: skip
+    runs, seed, budget = 3, 1, 7
+    result = tune(named_scenario("paper"), "lqr", budget, runs, "light", seed,
+                  log=lambda _: None, space=space)  # fmt: skip
+    trials = candidates("lqr", budget, seed, space)
+
+    def cost(trial, r):
+        f, s = trial["integral_frequency_radps"], run_seed(seed, "light", r)
+        return FAILURE_COST if 0.6 < f <= 0.8 and s % 2 else f + term(f, s)
+
+    def score(trial, run_indices):
+        if trial["integral_frequency_radps"] > 0.8:
+            return FAILURE_COST
+        return np.mean([cost(trial, r) for r in run_indices])
+
+    search = [score(t, range(runs)) for t in trials]
+    finalists = [int(i) for i in np.argsort(search, kind="stable")[:3]]
+    confirmed = {i: score(trials[i], range(2 * runs)) for i in finalists}
+    best = min(confirmed, key=confirmed.get)
+    assert 0 in confirmed and best != finalists[0]  # the test's own power
+    h = result.history
+    np.testing.assert_allclose(h["score"], search, rtol=1e-12)
+    for i in range(budget):
+        if i in confirmed:
+            assert h["confirmed_score"][i] == pytest.approx(confirmed[i], rel=1e-12)
+        else:
+            assert math.isnan(h["confirmed_score"][i])
+    assert result.best == trials[best] and result.best_score == pytest.approx(confirmed[best])
+    assert result.default_score == pytest.approx(confirmed[0], rel=1e-12)
+    flights = [range(2 * runs) if i in confirmed else range(runs) for i in range(budget)]
+    traps = [sum(cost(trials[i], r) < FAILURE_COST for r in flights[i]) for i in range(budget)]
+    assert list(h["traps"]) == traps and min(traps) < runs  # wave-offs were counted
+    assert max(search) == FAILURE_COST  # and a candidate was over the budget
+    # Every run in the wind asked for, the confirmation on seeds the search did not fly.
+    assert {wind for _, wind in flown} == {"light"}
+    search_seeds = {run_seed(seed, "light", r) for r in range(runs)}
+    assert len({s for s, _ in flown} - search_seeds) == runs
+    assert len(flown) == budget * runs + 3 * runs
 
 
 def test_the_script_writes_each_search_and_a_tuned_scenario_file(tmp_path, capsys):
@@ -117,7 +182,13 @@ def test_the_script_writes_each_search_and_a_tuned_scenario_file(tmp_path, capsy
     assert module.main(argv) == 0
     assert (out / "lqr.csv").is_file()
     tuned = load_scenario(out / "tuned.toml", "realistic")
-    assert tuned.controller.lqr.integral_frequency_radps > 0
+    search = pd.read_csv(out / "lqr.csv")
+    best = search.loc[search["confirmed_score"].idxmin()]
+    assert tuned.controller.lqr.integral_frequency_radps == pytest.approx(
+        best["integral_frequency_radps"], rel=1e-12
+    )
+    assert tuned.controller.lqr.preview_steps == best["preview_steps"]
+    assert "integral_frequency_radps = " in (out / "tuned.toml").read_text()  # written, not default
     capsys.readouterr()
     assert module.main([*argv[:-2], "--seed", "2024", "--out", str(tmp_path / "x")]) == 2
     assert "comparison's" in capsys.readouterr().err
