@@ -44,6 +44,7 @@ def test_paired_t_pvalue_on_students_sleep_data():
     assert paired_t_pvalue(d) == pytest.approx(0.002833, abs=5e-7)
     assert np.isnan(paired_t_pvalue(np.array([1.0])))
     assert paired_t_pvalue(np.zeros(4)) == 1.0
+    assert paired_t_pvalue(np.full(4, 0.3)) == 0.0  # no spread: a sure difference
 
 
 def test_holm_on_a_worked_example():
@@ -146,3 +147,79 @@ def test_a_bolter_lands_but_is_no_success_for_mcnemar():
     row = compare(frame, reference="ref", interval="t").set_index("controller").loc["ctl"]
     assert (row["succeeded_only_controller"], row["succeeded_only_reference"]) == (2, 4)
     assert row["pairs"] == 26  # the paired metrics stay over the runs both landed
+
+
+def _noisy_campaign() -> pd.DataFrame:
+    """Three controllers on 40 runs with noisy differences: ``ctl`` better by a noisy 20 mm
+    and 0.3 of cost, ``twin`` no different, ``waver`` waving off 16 runs the reference
+    trapped; the reference errored on run 7 and waved off on runs 5 and 6."""
+    rng = np.random.default_rng(8)
+    rows = []
+    for run in range(40):
+        base = 0.1 + 0.02 * rng.standard_normal()
+        cost = 5.0 + rng.standard_normal()
+        for name, status, shift, noise in (
+            ("ref", "error" if run == 7 else "wave_off" if run in (5, 6) else "landed", 0, 0),
+            ("ctl", "crashed" if run == 3 else "landed", -0.02, 0.01),
+            ("twin", "landed", 0.0, 0.01),
+            ("waver", "wave_off" if 10 <= run < 26 else "landed", 0.0, 0.01),
+        ):
+            e = noise * rng.standard_normal(3)
+            rows.append(
+                {"scenario": "paper", "controller": name, "wind": "light", "run": run,
+                 "status": status, "landing_error_m": base + shift + e[0],
+                 "rmse_m": base + shift / 2 + e[1], "tracking_cost": cost + 15 * shift + e[2]}
+            )  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def test_the_p_values_are_scipys_paired_t_over_the_runs_both_landed_and_holm_is_one_family():
+    from scipy.stats import ttest_rel
+
+    runs = _noisy_campaign()
+    table = compare(runs, reference="ref", interval="t").set_index("controller")
+    ref = runs[runs["controller"] == "ref"].set_index("run")
+    columns = ["landing_error_m", "rmse_m", "tracking_cost"]
+    for name in ("ctl", "twin", "waver"):
+        mine = runs[runs["controller"] == name].set_index("run")
+        both = [r for r in range(40) if mine.status[r] == ref.status[r] == "landed"]
+        assert table.loc[name, "pairs"] == len(both)
+        assert table.loc[name, "paired_runs"] == 39  # run 7: the reference's error
+        for column, p in zip(columns, ("landing_error", "rmse", "tracking_cost"), strict=True):
+            expected = ttest_rel(mine.loc[both, column], ref.loc[both, column]).pvalue
+            assert table.loc[name, f"{p}_diff_p"] == pytest.approx(expected, rel=1e-9)
+    assert table.loc["ctl", "landing_error_diff_p"] < 1e-6 < table.loc["twin", "rmse_diff_p"]
+    assert table.loc["waver", "succeeded_only_reference"] == 16
+    # Holm over the whole table, which is not Holm row by row.
+    p_columns = ["mcnemar_p", "landing_error_diff_p", "rmse_diff_p", "tracking_cost_diff_p"]
+    raw = table[p_columns].to_numpy(float)
+    adjusted = table[[f"{c}_holm" for c in p_columns]].to_numpy(float)
+    np.testing.assert_allclose(adjusted.ravel(), holm(raw.ravel()), equal_nan=True)
+    by_row = np.vstack([holm(r) for r in raw])
+    assert not np.allclose(by_row, adjusted, equal_nan=True)
+
+
+def test_the_summary_table_shows_each_cell_of_its_row():
+    from carrier_landing.campaign.tables import markdown_summary_table
+
+    table = compare(_noisy_campaign(), reference="ref", interval="t")
+    text = markdown_summary_table(table)
+    lines = {t.split(" | ")[0][2:]: t.split(" | ") for t in text.splitlines()[2:]}
+    header = text.splitlines()[0].replace("\u00a0", " ").split(" | ")
+    ctl = table.set_index("controller").loc["ctl"]
+
+    def cell(controller, title):
+        return lines[controller][next(i for i, h in enumerate(header) if h.strip() == title)]
+
+    assert cell("ctl", "RMSE, mm") == f"{1000 * ctl['rmse_mean_m']:.1f}"
+    assert cell("ctl", "Landing error, mm") == f"{1000 * ctl['landing_error_mean_m']:.1f}"
+    assert cell("ctl", "Tracking cost") == f"{ctl['tracking_cost_mean']:.3f}"
+    diff = ctl["tracking_cost_diff"]
+    assert cell("ctl", "Δ tracking cost (95 % CI)").startswith(f"−{abs(diff):.3f} (")
+    assert cell("ctl", "Δ tracking cost (95 % CI)").endswith(")*")
+    assert cell("ctl", "Δ RMSE, mm (95 % CI)").startswith(f"−{1000 * abs(ctl['rmse_diff_m']):.1f}")
+    # The wave-offs of `waver` survive Holm (it traps runs 5 and 6, which the reference
+    # waved off).
+    p = _two_sided_binomial(2, 18)
+    assert cell("waver", "Trapped only: this / ref (McNemar p)") == f"2 / 16 (p {p:.2g})*"
+    assert cell("twin", "Trapped only: this / ref (McNemar p)") == "2 / 0 (p 0.5)"
