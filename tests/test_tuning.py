@@ -163,6 +163,51 @@ def test_the_scores_are_the_means_of_the_runs_flown_with_fresh_seeds_for_the_con
     assert len(flown) == budget * runs + 3 * runs
 
 
+def test_a_candidate_whose_design_is_rejected_fails_without_a_flight(monkeypatch):
+    """The best candidate by cost cannot be built (its design is rejected): it scores the
+    failure cost, is never flown and says why; a default that cannot be built is an
+    error."""
+    from types import SimpleNamespace
+
+    from carrier_landing.campaign import tuning
+    from carrier_landing.errors import ControllerError
+
+    space = (Parameter("integral_frequency_radps", 0.05, 1.0),)
+    trials = candidates("lqr", 5, 2, space)
+    cheapest = min(range(1, 5), key=lambda i: trials[i]["integral_frequency_radps"])
+    flown = []
+
+    def fake_build(scenario, seed, controller):
+        if (
+            scenario.controller.lqr.integral_frequency_radps
+            == trials[cheapest]["integral_frequency_radps"]
+        ):
+            raise ControllerError("design rejected: margins")
+        return None
+
+    def fake_simulate(scenario, seed, controller):
+        f = scenario.controller.lqr.integral_frequency_radps
+        flown.append(f)
+        summary = {"outcome": "trap", "tracking_cost": f, "step_time_ms": {"p95": 1.0}}
+        return SimpleNamespace(summary=summary)
+
+    monkeypatch.setattr(tuning, "build_run", fake_build)
+    monkeypatch.setattr(tuning, "simulate", fake_simulate)
+    monkeypatch.setattr(tuning, "warm_up", lambda run: None)
+    result = tune(named_scenario("paper"), "lqr", 5, 2, "light", 2, log=lambda _: None,
+                  space=space)  # fmt: skip
+    h = result.history
+    assert h["score"][cheapest] == FAILURE_COST and "margins" in h["rejected"][cheapest]
+    assert h["runs_flown"][cheapest] == 0
+    assert trials[cheapest]["integral_frequency_radps"] not in flown
+    others = [t["integral_frequency_radps"] for i, t in enumerate(trials) if i != cheapest]
+    assert result.best["integral_frequency_radps"] == min(others)
+    monkeypatch.setattr(tuning, "build_run", lambda *a: (_ for _ in ()).throw(
+        ControllerError("rejected")))  # fmt: skip
+    with pytest.raises(ControllerError, match="rejected"):
+        tune(named_scenario("paper"), "lqr", 5, 2, "light", 2, log=lambda _: None, space=space)
+
+
 def test_the_script_writes_each_search_and_a_tuned_scenario_file(tmp_path, capsys):
     """benchmarks/tune_controllers.py at its smallest, into a folder that does not exist
     yet: the search's CSV and a scenario file the comparison reads back; the comparison's

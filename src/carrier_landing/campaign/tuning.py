@@ -17,6 +17,8 @@ and flight-path errors and the control activity with the scenario's weights,
 counting :data:`FAILURE_COST`. The cost function is the problem's, not a controller's
 parameter, so it is not tuned.
 
+A candidate whose controller cannot be built (its own design checks reject it: an ACLS
+whose loops miss the required margins) scores :data:`FAILURE_COST` and is not flown.
 A candidate whose step time (the mean over its runs of each run's 95th percentile) exceeds
 the control period is outside the real-time budget and scores :data:`FAILURE_COST`.
 
@@ -43,7 +45,7 @@ from scipy.stats import qmc
 from carrier_landing.campaign.runner import one_thread, run_seed
 from carrier_landing.config import ScenarioConfig, with_overrides
 from carrier_landing.control.registry import BUILTIN_CONTROLLERS
-from carrier_landing.errors import ConfigError
+from carrier_landing.errors import ConfigError, ControllerError
 from carrier_landing.simulation.loop import simulate, warm_up
 from carrier_landing.simulation.setup import build_run
 
@@ -199,11 +201,12 @@ def tune(scenario: ScenarioConfig, controller: str, budget: int, runs: int, wind
     trials = candidates(controller, budget, seed, space)
     base = with_overrides(scenario, {"environment.wind.scale": wind})
     scenarios = [with_settings(base, controller, t) for t in trials]  # all validated first
+    rejected = _rejected(scenarios, controller)
     warm_up(build_run(scenarios[0], 0, controller))  # the kernels compiled once, here
 
     def tasks(candidates_, run_indices):
-        return [(scenarios[i].model_dump(mode="json"), controller, i, r,
-                 run_seed(seed, wind, r)) for i in candidates_ for r in run_indices]  # fmt: skip
+        return [(scenarios[i].model_dump(mode="json"), controller, i, r, run_seed(seed, wind, r))
+                for i in candidates_ if not rejected[i] for r in run_indices]  # fmt: skip
 
     n = len(trials)
     costs = np.full((n, 2 * runs), np.nan)
@@ -217,20 +220,43 @@ def tune(scenario: ScenarioConfig, controller: str, budget: int, runs: int, wind
 
     record(_flights(tasks(range(n), range(runs)), workers))
     period_ms = 1000.0 * base.dt_s
-    search = _scores(costs[:, :runs], p95[:, :runs], period_ms)
+    built = np.array([not r for r in rejected])
+    search = np.full(n, FAILURE_COST)
+    search[built] = _scores(costs[built, :runs], p95[built, :runs], period_ms)
     finalists = [int(i) for i in np.argsort(search, kind="stable")[:CONFIRM]]
     record(_flights(tasks(finalists, range(runs, 2 * runs)), workers))
     final = np.full(n, np.nan)
-    final[finalists] = _scores(costs[finalists], p95[finalists], period_ms)
+    flown = [i for i in finalists if built[i]]
+    final[finalists] = FAILURE_COST  # a finalist not built (every candidate failing)
+    final[flown] = _scores(costs[flown], p95[flown], period_ms)
+    step_p95 = np.full(n, np.nan)
+    step_p95[built] = np.nanmean(p95[built], axis=1)
     history = pd.DataFrame(trials).assign(
-        score=search, confirmed_score=final, traps=traps,
-        runs_flown=np.isfinite(costs).sum(axis=1), step_time_p95_ms=np.nanmean(p95, axis=1),
+        score=search, confirmed_score=final, traps=traps, rejected=rejected,
+        runs_flown=np.isfinite(costs).sum(axis=1), step_time_p95_ms=step_p95,
     )  # fmt: skip
     best = int(np.nanargmin(final))
     default = final[0] if np.isfinite(final[0]) else search[0]
     log(f"tuning {controller}: default {default:.4g}, best {final[best]:.4g} "
         f"(candidate {best} of {n})")  # fmt: skip
     return TuningResult(controller, history, trials[best], float(final[best]), float(default))
+
+
+def _rejected(scenarios: list[ScenarioConfig], controller: str) -> list[str]:
+    """Per candidate, why its controller could not be built ("" where it could): a design
+    its own checks reject (an ACLS whose loops miss the required margins, say) is a
+    candidate that failed, scored :data:`FAILURE_COST` without a flight. The default must
+    build."""
+    out = []
+    for i, scenario in enumerate(scenarios):
+        try:
+            build_run(scenario, 0, controller)
+            out.append("")
+        except ControllerError as exc:
+            if i == 0:
+                raise
+            out.append(str(exc))
+    return out
 
 
 def _scores(costs: np.ndarray, p95: np.ndarray, period_ms: float) -> np.ndarray:
