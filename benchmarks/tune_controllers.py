@@ -7,7 +7,8 @@ points of its search space), each flown on the same ``--runs`` tuning landings i
 ``FAILURE_COST``. Writes ``OUT/<controller>.csv`` (every candidate and its score) and
 ``OUT/tuned.toml``, the best settings of every controller as a scenario file for
 ``benchmarks/comparison.py --config`` (the evaluation then flies on the comparison's own
-seeds, which no candidate saw).
+seeds, which no candidate saw). A controller whose ``OUT/<controller>.csv`` exists was
+searched before: its best is read from it, and nothing is flown again.
 
 Run (``docs/comparison.md`` gives the figures)::
 
@@ -20,6 +21,8 @@ import argparse
 import sys
 import time
 from pathlib import Path
+
+import pandas as pd
 
 from carrier_landing.campaign.campaign import WIND_NAMES, parse_list
 from carrier_landing.campaign.tuning import SPACES, section_of, tune
@@ -43,6 +46,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
+def best_of(history: pd.DataFrame, controller: str) -> dict:
+    """The settings of the lowest confirmed score of a search, as plain numbers."""
+    row = history.loc[history["confirmed_score"].idxmin()]
+    return {p.name: (int(row[p.name]) if p.integer else float(row[p.name]))
+            for p in SPACES[controller]}  # fmt: skip
+
+
 def toml_text(best: dict[str, dict]) -> str:
     """The tuned settings as a scenario file: one ``[controller.<section>]`` table each."""
     lines = ["# Tuned by benchmarks/tune_controllers.py (docs/comparison.md, Tuning)."]
@@ -64,10 +74,15 @@ def main(argv: list[str] | None = None) -> int:
         out.mkdir(parents=True, exist_ok=True)
         best = {}
         for controller in controllers:
+            path = out / f"{controller}.csv"
+            if path.is_file():  # searched before: its search is kept, not flown again
+                best[controller] = best_of(pd.read_csv(path), controller)
+                print(f"{controller}: searched before ({path})")
+                continue
             result = tune(scenario, controller, args.budget, args.runs, args.wind, args.seed,
                           args.workers)  # fmt: skip
-            write_text(result.history.to_csv(index=False), out / f"{controller}.csv")
-            best[controller] = result.best
+            write_text(result.history.to_csv(index=False), path)
+            best[controller] = best_of(result.history, controller)
     except CarrierLandingError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -233,7 +233,11 @@ def test_the_script_writes_each_search_and_a_tuned_scenario_file(tmp_path, capsy
         best["integral_frequency_radps"], rel=1e-12
     )
     assert tuned.controller.lqr.preview_steps == best["preview_steps"]
-    assert "integral_frequency_radps = " in (out / "tuned.toml").read_text()  # written, not default
+    text = (out / "tuned.toml").read_text()
+    assert "integral_frequency_radps = " in text  # written, not the default
     capsys.readouterr()
+    assert module.main(argv) == 0  # again: the search is read back, nothing flown
+    assert "lqr: searched before" in capsys.readouterr().out
+    assert (out / "tuned.toml").read_text() == text
     assert module.main([*argv[:-2], "--seed", "2024", "--out", str(tmp_path / "x")]) == 2
     assert "comparison's" in capsys.readouterr().err
