@@ -5,6 +5,8 @@ switch hands it."""
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -12,9 +14,16 @@ import carrier_landing as cl
 from carrier_landing.aircraft.model import air_data
 from carrier_landing.aircraft.parameters import ActuatorLimits, get_preset
 from carrier_landing.aircraft.trim import trim
-from carrier_landing.config import ControllerConfig, LqrBoundConfig, named_scenario, with_overrides
-from carrier_landing.control.interface import ControllerSetup
+from carrier_landing.config import (
+    ControllerConfig,
+    LqrBoundConfig,
+    LqrConfig,
+    named_scenario,
+    with_overrides,
+)
+from carrier_landing.control.interface import ControllerSetup, Observation
 from carrier_landing.control.linear.linearize import U_R, W_R
+from carrier_landing.control.linear.lqr import Lqr
 from carrier_landing.control.linear.lqr_bound import LqrBound, state_preview_gains, wind_jump
 from carrier_landing.control.problem import build_problem
 from carrier_landing.control.registry import is_non_causal
@@ -32,14 +41,16 @@ class Lags:
     throttle_time_constant_s = 0.1
 
 
-def _bound(preview_steps=50, truth=object()) -> LqrBound:
+def _setup(settings, truth):
     preset = get_preset("silver-fox")
     point = trim(preset.params, preset.reference_speed_mps, preset.glide_slope_deg)
     problem = build_problem(ControllerConfig(), preset, point, ActuatorLimits(), DT)
-    settings = LqrBoundConfig(preview_steps=preview_steps)
-    return LqrBound(ControllerSetup("lqr-bound", DT, problem, preset.params, point,
-                                    ActuatorLimits(), np.random.default_rng(0), settings,
-                                    Lags(), truth))  # fmt: skip
+    return ControllerSetup("lqr-bound", DT, problem, preset.params, point, ActuatorLimits(),
+                           np.random.default_rng(0), settings, Lags(), truth)  # fmt: skip
+
+
+def _bound(preview_steps=50, truth=object(), **switches) -> LqrBound:
+    return LqrBound(_setup(LqrBoundConfig(preview_steps=preview_steps, **switches), truth))
 
 
 def test_the_state_preview_gains_are_the_batch_optimum():
@@ -136,3 +147,74 @@ def test_it_is_a_bound_and_needs_the_truth():
     assert is_non_causal("lqr-bound")
     with pytest.raises(ControllerError, match="non-causal"):
         _bound(truth=None)
+
+
+class _Truth:
+    """A truth preview whose answers are set by the test; it keeps what it was asked."""
+
+    def __init__(self, state, deck_term, wind):
+        self.step, self.state = 5, state
+        self._answer = SimpleNamespace(deck_term_m=deck_term, wind=wind)
+        self.asked = []
+
+    def preview(self, path, state):
+        self.asked.append((path.copy(), state.copy()))
+        return self._answer
+
+
+def _observation(state, deck, wind, last):
+    return Observation(5, 0.1, state, deck, float("nan"), wind[0], wind[1], last)
+
+
+def test_what_the_bound_is_told_is_what_the_causal_lqr_would_do_with_it():
+    """A bound told the deck and the wind (held over the preview) commands what the causal
+    LQR commands when its deck prediction and air data happen to be those truths; the
+    preview is asked along the measured state's straight path when the state is not
+    told; and a wind that changes over the preview moves the command by the batch LQ
+    optimum's first move for the disturbances it makes (its sign included)."""
+    n = 50
+    settings = LqrBoundConfig(preview_steps=n, true_deck=True, true_wind=True, true_state=False)
+    bound = LqrBound(_setup(settings, object()))
+    point, problem = bound.trim, bound.problem
+    measured = point.state(-300.0, 300.0 * problem.tan_gamma_ref + 0.1)  # 0.1 m high
+    true_state = measured + np.array([0.0, -0.05, 0.05, 0.0, 0.0, 0.0])
+    rng = np.random.default_rng(2)
+    deck_true = 0.05 * np.sin(np.arange(n + 1) * 0.07)
+    held = np.tile([0.1, 0.05], (n + 1, 1))
+    last = point.control()
+    obs = _observation(measured, np.zeros(n + 1), (0.2, -0.1), last)
+    truth = _Truth(true_state, deck_true, held)
+    bound = LqrBound(_setup(settings, truth))
+    causal = Lqr(_setup(LqrConfig(preview_steps=n), None))
+    told, _ = bound.step(obs)
+    expected, _ = causal.step(obs._replace(deck_prediction_m=deck_true, wind_x_mps=0.1,
+                                           wind_h_mps=0.05))  # fmt: skip
+    np.testing.assert_allclose(told, expected, rtol=0, atol=1e-12)
+    assert np.any(np.abs(told - causal_first(obs, n)) > 1e-6)  # the truths mattered
+    path, state = truth.asked[0]
+    np.testing.assert_array_equal(state, measured)  # not the true state
+    u, w, theta = measured[2], measured[3], measured[4]
+    x_dot, h_dot = u * np.cos(theta) + w * np.sin(theta), u * np.sin(theta) - w * np.cos(theta)
+    j = np.arange(1, n + 1) * DT
+    np.testing.assert_allclose(path[:, 0], measured[0] + x_dot * j, rtol=1e-12)
+    np.testing.assert_allclose(path[:, 1], measured[1] + h_dot * j, rtol=1e-12)
+    # A wind changing over the preview: the command moves by the batch optimum's move.
+    wind = (
+        held
+        + np.cumsum(rng.normal(0.0, 0.01, (n + 1, 2)), axis=0) * (np.arange(n + 1) > 0)[:, None]
+    )
+    varying = LqrBound(_setup(settings, _Truth(true_state, deck_true, wind)))
+    moved, _ = varying.step(obs)
+    d, tan = bound.design, problem.tan_gamma_ref
+    kinematic = wind[:, 1] + tan * wind[:, 0]
+    e = np.zeros((120, d.a.shape[0]))
+    jump = wind_jump(point.theta_rad, d.a.shape[0])
+    e[:n] = d.g[:, 0] * (kinematic[:n] - kinematic[0])[:, None] + np.diff(wind, axis=0) @ jump.T
+    tail = (d.k_inf - d.preview.sum(axis=0)) * (kinematic[n] - kinematic[0])
+    np.testing.assert_allclose(moved - told, batch_first_move(d, np.zeros(d.a.shape[0]), e) - tail,
+                               rtol=1e-7, atol=1e-10)  # fmt: skip
+    assert np.max(np.abs(moved - told)) > 1e-4
+
+
+def causal_first(obs, n):
+    return Lqr(_setup(LqrConfig(preview_steps=n), None)).step(obs)[0]
