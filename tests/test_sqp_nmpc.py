@@ -35,6 +35,45 @@ def test_converged_it_is_ipopts_optimum(horizon, control_horizon, dh):
     assert abs(u[0] - TRIM.delta_e) > 1e-3  # a non-trivial answer
 
 
+def test_with_a_moving_deck_a_changing_wind_and_the_load_limit_it_is_ipopts_optimum():
+    """The deck term and the wind at every stage of the horizon, and the soft load-factor
+    band (tightened so that it binds), reach the single-shooting NLP as they reach
+    IPOPT's: the same first move, and a different one from a level deck and held wind."""
+    horizon, control_horizon = 12, 3
+    band = PROBLEM._replace(q_load=500.0, n_z_max_g=0.9)
+    k = np.arange(horizon + 1)
+    deck = 0.4 * np.sin(0.3 * k)
+    wind = np.column_stack([WIND[0] + 0.8 * np.sin(0.5 * k), WIND[1] - 0.6 * np.cos(0.4 * k)])
+    x0, last = _start(0.5), TRIM.control()
+    reference, ref_info = _controller(horizon, control_horizon, problem=band).solve(
+        x0, last, deck, wind
+    )
+    u, info = _sqp(horizon, control_horizon, problem=band).solve(x0, last, deck, wind)
+    assert info["fallback"] == 0.0 and ref_info["fallback"] == 0.0
+    np.testing.assert_allclose(u, reference, atol=2e-6)
+    assert info["expected_cost"] == pytest.approx(ref_info["expected_cost"], rel=1e-6)
+    held = np.tile(wind[0], (horizon + 1, 1))
+    for other in (
+        _sqp(horizon, control_horizon, problem=band).solve(x0, last, deck * 0.0, wind)[0],
+        _sqp(horizon, control_horizon, problem=band).solve(x0, last, deck, held)[0],
+        _sqp(horizon, control_horizon).solve(x0, last, deck, wind)[0],
+    ):
+        assert np.max(np.abs(other - u)) > 1e-4  # each of the three matters here
+
+
+def test_a_qp_that_fails_keeps_the_last_solved_iterate_or_falls_back_on_the_plan():
+    """A QP that does not solve is never taken as a step: with no QP solved at a step the
+    command is the previous plan's next move (the shifted plan), and the step says so."""
+    sqp = _sqp(12, 3, iterations=1)
+    x0, last = _start(0.5), TRIM.control()
+    deck, wind = np.zeros(13), np.tile(WIND, (13, 1))
+    first, _ = sqp.solve(x0, last, deck, wind)
+    plan = sqp._plan.reshape(-1, 2)  # the moves solved at the first step
+    u, info = sqp.solve(x0, first, np.full(13, np.nan), wind)  # a deck term no QP solves
+    assert info["fallback"] == 1.0 and np.isnan(info["expected_cost"])
+    np.testing.assert_allclose(u, plan[1], atol=1e-12)  # the plan's second move
+
+
 def test_with_a_state_limit_active_it_is_ipopts_optimum():
     x0 = _start(-25.0)  # far below the slope and pitching up (as test_gradient_nmpc)
     x0[5] = 0.6
