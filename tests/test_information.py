@@ -15,17 +15,17 @@ from carrier_landing.simulation.setup import build_run
 @pytest.mark.parametrize(
     ("controller", "expected"),
     [
-        ("capf-improved", ("measured", "air-data", 0.16, False, False)),
-        ("mppi", ("measured", "air-data", 0.16, False, False)),
-        ("lqr", ("measured", "air-data", 1.0, True, True)),
-        ("acls-pid", ("measured", "none", 0.02, True, True)),  # reads no wind
-        ("oracle", ("true", "true", 0.32, False, False)),
+        ("capf-improved", ("measured", "air-data", "predicted", 0.16, False, False)),
+        ("mppi", ("measured", "air-data", "predicted", 0.16, False, False)),
+        ("lqr", ("measured", "air-data", "predicted", 1.0, True, True)),
+        ("acls-pid", ("measured", "none", "predicted", 0.02, True, True)),  # reads no wind
+        ("oracle", ("true", "true", "true", 0.32, False, False)),
     ],
 )
 def test_each_controller_declares_what_it_sees(controller, expected):
     info = information(build_run(named_scenario("realistic"), 1, controller))
-    state, wind, preview, lags, integral = expected
-    assert (info["state"], info["wind"]) == (state, wind)
+    state, wind, deck, preview, lags, integral = expected
+    assert (info["state"], info["wind"], info["deck"]) == (state, wind, deck)
     assert info["preview_s"] == pytest.approx(preview)
     assert (info["actuator_model"], info["integral"]) == (lags, integral)
 
@@ -59,6 +59,17 @@ def test_the_table_shows_it_per_cell():
     cell = compare(pd.DataFrame([row])).iloc[0]
     assert cell["sees"] == (
         "measured state · air-data wind · 1 s preview · lags modelled · integral"
+    )
+    acls = {**row, "controller": "acls-pid", "sees_wind": "none", "sees_preview_s": 0.02,
+            "sees_deck": "predicted", "sees_integral": True}  # fmt: skip
+    bound = {**row, "controller": "lqr-bound", "sees_state": "true", "sees_wind": "true",
+             "sees_deck": "true", "sees_integral": True}  # fmt: skip
+    cells = compare(pd.DataFrame([acls, bound]), reference="acls-pid").set_index("controller")
+    assert cells.loc["acls-pid", "sees"] == (
+        "measured state · no wind · 0.02 s of predicted deck · lags modelled · integral"
+    )
+    assert cells.loc["lqr-bound", "sees"] == (
+        "true state · true wind · 1 s of true deck · lags modelled · integral"
     )
 
 
