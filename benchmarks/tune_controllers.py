@@ -5,6 +5,7 @@ For each controller: ``--budget`` candidates (its default first, then scrambled 
 points of its search space), each flown on the same ``--runs`` tuning landings in
 ``--wind``; the objective is the mean tracking cost, a run that does not trap counting
 ``FAILURE_COST``. Writes ``OUT/<controller>.csv`` (every candidate and its score) and
+``OUT/tuning.md`` (each controller's default and pick with their scores) and
 ``OUT/tuned.toml``, the best settings of every controller as a scenario file for
 ``benchmarks/comparison.py --config`` (the evaluation then flies on the comparison's own
 seeds, which no candidate saw). A controller whose ``OUT/<controller>.csv`` exists was
@@ -25,7 +26,7 @@ from pathlib import Path
 import pandas as pd
 
 from carrier_landing.campaign.campaign import WIND_NAMES, parse_list
-from carrier_landing.campaign.tuning import SPACES, section_of, tune
+from carrier_landing.campaign.tuning import FAILURE_COST, SPACES, section_of, tune
 from carrier_landing.config import load_scenario
 from carrier_landing.errors import CarrierLandingError, ConfigError
 from carrier_landing.output import write_text
@@ -62,6 +63,34 @@ def toml_text(best: dict[str, dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _settings(row, controller: str) -> str:
+    return ", ".join(f"{p.name} {row[p.name]:.4g}" for p in SPACES[controller])
+
+
+def summary_text(histories: dict[str, pd.DataFrame]) -> str:
+    """Per controller: the default and the pick, their settings and scores (the search's
+    mean over its runs; the confirmed one over twice as many), the candidates that failed,
+    and the pick's step time."""
+    lines = [
+        "| controller | default | its score (confirmed) | tuned | its score (confirmed) "
+        "| failed candidates | tuned step p95, ms |",
+        "|---|---|---:|---|---:|---:|---:|",
+    ]
+    for controller, h in histories.items():
+        pick = h.loc[h["confirmed_score"].idxmin()]
+        default = h.iloc[0]
+        confirmed = default["confirmed_score"]
+        confirmed = "" if pd.isna(confirmed) else f" ({confirmed:.3f})"
+        failed = int((h["score"] >= FAILURE_COST).sum())
+        lines.append(
+            f"| {controller} | {_settings(default, controller)} | {default['score']:.3f}"
+            f"{confirmed} | {_settings(pick, controller)} | {pick['score']:.3f} "
+            f"({pick['confirmed_score']:.3f}) | {failed} of {len(h)} | "
+            f"{pick['step_time_p95_ms']:.2f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     out = Path(args.out)
@@ -72,23 +101,27 @@ def main(argv: list[str] | None = None) -> int:
         controllers = parse_list(args.controllers, tuple(SPACES), "--controllers")
         scenario = load_scenario(None, args.scenario)
         out.mkdir(parents=True, exist_ok=True)
-        best = {}
+        histories = {}
         for controller in controllers:
             path = out / f"{controller}.csv"
             if path.is_file():  # searched before: its search is kept, not flown again
-                best[controller] = best_of(pd.read_csv(path), controller)
+                histories[controller] = pd.read_csv(path, keep_default_na=False,
+                                                    na_values=[""])  # fmt: skip
                 print(f"{controller}: searched before ({path})")
                 continue
             result = tune(scenario, controller, args.budget, args.runs, args.wind, args.seed,
                           args.workers)  # fmt: skip
             write_text(result.history.to_csv(index=False), path)
-            best[controller] = best_of(result.history, controller)
+            histories[controller] = result.history
     except CarrierLandingError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    best = {c: best_of(h, c) for c, h in histories.items()}
     path = out / "tuned.toml"
     write_text(toml_text(best), path)
+    write_text(summary_text(histories), out / "tuning.md")
     print(path.read_text())
+    print((out / "tuning.md").read_text())
     print(f"wrote {path} ({time.perf_counter() - start:.0f} s)")
     return 0
 

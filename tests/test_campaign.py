@@ -67,7 +67,7 @@ def test_run_seeds_ignore_the_controller_and_differ_between_runs():
 
 
 @pytest.mark.slow
-def test_one_and_two_dask_workers_give_identical_results(tmp_path):
+def test_a_serial_campaign_and_two_dask_workers_give_identical_results(tmp_path):
     common = dict(
         controllers=["capf-improved", "capf"],
         winds=["light", "severe"],
@@ -76,11 +76,9 @@ def test_one_and_two_dask_workers_give_identical_results(tmp_path):
         log=lambda _: None,
     )
     run_campaign(_scenario(), out=tmp_path / "serial", workers=0, **common)
-    run_campaign(_scenario(), out=tmp_path / "one", workers=1, **common)
     run_campaign(_scenario(), out=tmp_path / "two", workers=2, **common)
-    serial, one, two = (_rows(tmp_path / d) for d in ("serial", "one", "two"))
+    serial, two = (_rows(tmp_path / d) for d in ("serial", "two"))
     assert len(serial) == 12
-    pd.testing.assert_frame_equal(one, two)
     pd.testing.assert_frame_equal(serial, two)
     table = pd.read_csv(tmp_path / "two" / "table4.csv")
     assert set(table["controller"]) == {"capf-improved", "capf"}

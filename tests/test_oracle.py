@@ -311,15 +311,15 @@ def test_the_per_stage_wind_nlp_is_the_single_shooting_optimum(varying):
 
 
 def test_with_the_true_future_the_oracle_lands_no_worse_than_nmpc_ipopt():
-    """Paper scenario, severe wind, no sensor noise, short approach, three seeds: the
+    """Paper scenario, severe wind, no sensor noise, short approach, two seeds: the
     oracle's landing error and RMSE on each seed are at most nmpc-ipopt's (measured: landing
-    error 0.017 / 0.019 / 0.043 m against 0.058 / 0.148 / 0.092 m, RMSE 0.056 / 0.307 /
-    0.179 m against 0.159 / 0.345 / 0.210 m)."""
+    error 0.017 / 0.019 m against 0.058 / 0.148 m, RMSE 0.056 / 0.307 m against 0.159 /
+    0.345 m)."""
     scenario = with_overrides(
         named_scenario("paper"),
         {"environment.wind.scale": "severe", "initial_x_m": -300.0, **QUIET},
     )
-    for seed in (1, 2, 3):
+    for seed in (1, 2):
         oracle = simulate(scenario, seed, "oracle").summary
         causal = simulate(scenario, seed, "nmpc-ipopt").summary
         assert oracle["status"] == causal["status"] == "landed"

@@ -238,6 +238,8 @@ def test_the_script_writes_each_search_and_a_tuned_scenario_file(tmp_path, capsy
     capsys.readouterr()
     assert module.main(argv) == 0  # again: the search is read back, nothing flown
     assert "lqr: searched before" in capsys.readouterr().out
+    summary = (out / "tuning.md").read_text().splitlines()
+    assert summary[2].startswith("| lqr | integral_frequency_radps 0.2, preview_steps 50 |")
     assert (out / "tuned.toml").read_text() == text
     assert module.main([*argv[:-2], "--seed", "2024", "--out", str(tmp_path / "x")]) == 2
     assert "comparison's" in capsys.readouterr().err
