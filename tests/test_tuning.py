@@ -80,8 +80,7 @@ def test_the_search_keeps_the_lowest_confirmed_score():
     h = result.history
     assert len(h) == 4 and np.all(np.isfinite(h["score"]))
     finalists = h["confirmed_score"].notna()
-    assert finalists.sum() == 3
-    assert set(h.index[finalists]) == set(h["score"].nsmallest(3).index)
+    assert set(h.index[finalists]) == set(h["score"].nsmallest(3).index) | {0}
     assert (h.loc[finalists, "runs_flown"] == 4).all() and (
         h.loc[~finalists, "runs_flown"] == 2
     ).all()
@@ -142,7 +141,7 @@ def test_the_scores_are_the_means_of_the_runs_flown_with_fresh_seeds_for_the_con
     finalists = [int(i) for i in np.argsort(search, kind="stable")[:3]]
     confirmed = {i: score(trials[i], range(2 * runs)) for i in finalists}
     best = min(confirmed, key=confirmed.get)
-    assert 0 in confirmed and best != finalists[0]  # the test's own power
+    assert 0 in finalists and best != finalists[0]  # the test's own power
     h = result.history
     np.testing.assert_allclose(h["score"], search, rtol=1e-12)
     for i in range(budget):
@@ -161,6 +160,30 @@ def test_the_scores_are_the_means_of_the_runs_flown_with_fresh_seeds_for_the_con
     search_seeds = {run_seed(seed, "light", r) for r in range(runs)}
     assert len({s for s, _ in flown} - search_seeds) == runs
     assert len(flown) == budget * runs + 3 * runs
+
+
+def test_the_default_is_always_confirmed_beside_the_pick(monkeypatch):
+    """Every candidate but the default is cheaper: the default is last in the search and
+    still flown again on the fresh runs, so that its score and the pick's are over the
+    same landings."""
+    from types import SimpleNamespace
+
+    from carrier_landing.campaign import tuning
+
+    def fake_simulate(scenario, seed, controller):
+        f = scenario.controller.lqr.integral_frequency_radps
+        summary = {"outcome": "trap", "tracking_cost": f, "step_time_ms": {"p95": 1.0}}
+        return SimpleNamespace(summary=summary)
+
+    monkeypatch.setattr(tuning, "simulate", fake_simulate)
+    monkeypatch.setattr(tuning, "warm_up", lambda run: None)
+    space = (Parameter("integral_frequency_radps", 0.05, 0.15),)  # all below the default's 0.2
+    result = tune(named_scenario("paper"), "lqr", 6, 2, "light", 3, log=lambda _: None,
+                  space=space)  # fmt: skip
+    h = result.history
+    assert h["score"].idxmax() == 0 and h["runs_flown"][0] == 4
+    assert result.default_score == pytest.approx(0.2) == h["confirmed_score"][0]
+    assert h["confirmed_score"].notna().sum() == 4  # the 3 best and the default
 
 
 def test_a_candidate_whose_design_is_rejected_fails_without_a_flight(monkeypatch):

@@ -23,9 +23,12 @@ A candidate whose step time (the mean over its runs of each run's 95th percentil
 the control period is outside the real-time budget and scores :data:`FAILURE_COST`.
 
 **Budget.** ``budget`` candidates of ``runs`` landings each, the same for every controller,
-then a **confirmation**: the :data:`CONFIRM` best are flown again on ``runs`` fresh tuning
-landings (run indices ``runs .. 2 runs - 1`` of the tuning seed) and the one with the
-lowest score over all ``2 runs`` is chosen, so that the pick is less the luck of 8 runs.
+then a **confirmation**: the :data:`CONFIRM` best, and the default always, are flown again
+on ``runs`` fresh tuning landings (run indices ``runs .. 2 runs - 1`` of the tuning seed)
+and the one with the lowest score over all ``2 runs`` is chosen, so that the pick is less
+the luck of its first runs, and its score and the default's are over the same landings.
+The pick's score is still biased low (it was selected on half of them): the comparison
+judges it on its own seeds, which no candidate saw.
 The same for every controller: the budget is counted in landings, not in compute (a
 sampling controller's landing costs more than an LQR's), and a search space of five
 settings is covered more thinly by 16 points than one of two (stated with the results).
@@ -188,7 +191,7 @@ class TuningResult(NamedTuple):
     history: pd.DataFrame  # per candidate: settings, score, confirmed score, traps, step time
     best: dict
     best_score: float  # over the 2 runs landings of the confirmation
-    default_score: float  # the default's, confirmed where it was a finalist
+    default_score: float  # the default's, over the same 2 runs landings as the pick's
 
 
 def tune(scenario: ScenarioConfig, controller: str, budget: int, runs: int, wind: str,
@@ -224,6 +227,7 @@ def tune(scenario: ScenarioConfig, controller: str, budget: int, runs: int, wind
     search = np.full(n, FAILURE_COST)
     search[built] = _scores(costs[built, :runs], p95[built, :runs], period_ms)
     finalists = [int(i) for i in np.argsort(search, kind="stable")[:CONFIRM]]
+    finalists += [] if 0 in finalists else [0]  # the default always: paired with the pick
     record(_flights(tasks(finalists, range(runs, 2 * runs)), workers))
     final = np.full(n, np.nan)
     flown = [i for i in finalists if built[i]]
@@ -236,7 +240,7 @@ def tune(scenario: ScenarioConfig, controller: str, budget: int, runs: int, wind
         runs_flown=np.isfinite(costs).sum(axis=1), step_time_p95_ms=step_p95,
     )  # fmt: skip
     best = int(np.nanargmin(final))
-    default = final[0] if np.isfinite(final[0]) else search[0]
+    default = final[0]
     log(f"tuning {controller}: default {default:.4g}, best {final[best]:.4g} "
         f"(candidate {best} of {n})")  # fmt: skip
     return TuningResult(controller, history, trials[best], float(final[best]), float(default))
