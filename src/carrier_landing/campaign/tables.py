@@ -297,7 +297,7 @@ def summary_columns(reference: str) -> list[Column]:
         Column("", "n_z std, g", "n_z std, g", lambda r: number(r["n_z_std_mean_g"], 3)),
         Column("", "Elevator TV, rad", "Elevator TV, rad",
                lambda r: number(r["control_tv_delta_e_mean_rad"], 2)),
-        Column("", "Step time, ms", "Step time, ms", lambda r: number(r["step_time_mean_ms"], 2)),
+        Column("", "Step time, ms (mean / p95)", "Step time, ms (mean / p95)", _step_times),
         Column("", "Sees", "Sees", lambda r: r["sees"] if isinstance(r.get("sees"), str) else "",
                False),
     ]  # fmt: skip
