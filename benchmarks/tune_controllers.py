@@ -69,24 +69,24 @@ def _settings(row, controller: str) -> str:
 
 def summary_text(histories: dict[str, pd.DataFrame]) -> str:
     """Per controller: the default and the pick, their settings and scores (the search's
-    mean over its runs; the confirmed one over twice as many), the candidates that failed,
-    and the pick's step time."""
-    lines = [
-        "| controller | default | its score (confirmed) | tuned | its score (confirmed) "
-        "| failed candidates | tuned step p95, ms |",
-        "|---|---|---:|---|---:|---:|---:|",
-    ]
+    mean over its runs; the confirmed one over twice as many), their paired difference on
+    the fresh runs alone (neither was chosen on those), the candidates that failed, and the
+    pick's step time."""
+    lines = ["| controller | default | its score (confirmed) | tuned | its score (confirmed) "
+             "| tuned − default on the fresh runs (mean ± sd) | failed candidates "
+             "| tuned step p95, ms |", "|---|---|---:|---|---:|---:|---:|---:|"]  # fmt: skip
     for controller, h in histories.items():
         pick = h.loc[h["confirmed_score"].idxmin()]
         default = h.iloc[0]
-        confirmed = default["confirmed_score"]
-        confirmed = "" if pd.isna(confirmed) else f" ({confirmed:.3f})"
+        runs = sum(c.startswith("cost_run_") for c in h.columns) // 2
+        fresh = [f"cost_run_{r}" for r in range(runs, 2 * runs)]
+        d = (pick[fresh] - default[fresh]).astype(float)
         failed = int((h["score"] >= FAILURE_COST).sum())
         lines.append(
-            f"| {controller} | {_settings(default, controller)} | {default['score']:.3f}"
-            f"{confirmed} | {_settings(pick, controller)} | {pick['score']:.3f} "
-            f"({pick['confirmed_score']:.3f}) | {failed} of {len(h)} | "
-            f"{pick['step_time_p95_ms']:.2f} |"
+            f"| {controller} | {_settings(default, controller)} | {default['score']:.3f} "
+            f"({default['confirmed_score']:.3f}) | {_settings(pick, controller)} | "
+            f"{pick['score']:.3f} ({pick['confirmed_score']:.3f}) | {d.mean():+.3f} ± "
+            f"{d.std(ddof=1):.3f} | {failed} of {len(h)} | {pick['step_time_p95_ms']:.2f} |"
         )
     return "\n".join(lines) + "\n"
 

@@ -70,6 +70,7 @@ def test_a_run_that_does_not_trap_costs_the_failure_cost():
     assert run_cost({"outcome": "wave_off", "tracking_cost": 2.5}) == FAILURE_COST
     assert run_cost({"outcome": "trap", "tracking_cost": None}) == FAILURE_COST
     assert run_cost({"outcome": "trap", "tracking_cost": math.nan}) == FAILURE_COST
+    assert run_cost({"outcome": "trap", "tracking_cost": 1213.0}) == FAILURE_COST  # capped
 
 
 def test_the_search_keeps_the_lowest_confirmed_score():
@@ -160,6 +161,12 @@ def test_the_scores_are_the_means_of_the_runs_flown_with_fresh_seeds_for_the_con
     search_seeds = {run_seed(seed, "light", r) for r in range(runs)}
     assert len({s for s, _ in flown} - search_seeds) == runs
     assert len(flown) == budget * runs + 3 * runs
+    for i in range(budget):  # every run's cost is kept, nan where it was not flown
+        kept = [h[f"cost_run_{r}"][i] for r in range(2 * runs)]
+        flown_runs = range(2 * runs) if i in confirmed else range(runs)
+        assert [k for k in kept if not math.isnan(k)] == pytest.approx(
+            [cost(trials[i], r) for r in flown_runs]
+        )
 
 
 def test_the_default_is_always_confirmed_beside_the_pick(monkeypatch):

@@ -14,8 +14,8 @@ evaluation's: the settings chosen are then judged on runs nobody tuned to).
 ``tracking_cost`` (the shared problem's stage cost on the true flight: the height, speed
 and flight-path errors and the control activity with the scenario's weights,
 :func:`~carrier_landing.simulation.metrics.tracking_cost`), a run that does not trap
-counting :data:`FAILURE_COST`. The cost function is the problem's, not a controller's
-parameter, so it is not tuned.
+counting :data:`FAILURE_COST` (and a trapped run at most that). The cost function is the
+problem's, not a controller's parameter, so it is not tuned.
 
 A candidate whose controller cannot be built (its own design checks reject it: an ACLS
 whose loops miss the required margins) scores :data:`FAILURE_COST` and is not flown.
@@ -52,8 +52,9 @@ from carrier_landing.errors import ConfigError, ControllerError
 from carrier_landing.simulation.loop import simulate, warm_up
 from carrier_landing.simulation.setup import build_run
 
-# A run that does not trap (a wave-off, a bolter, a crash): about 50 times a landed run's
-# tracking cost in severe wind; a failed run outweighs any accuracy gained elsewhere.
+# A run that does not trap (a wave-off, a bolter, a crash): 5-15 times a trapped run's
+# tracking cost in severe wind (7-18 in the comparison's tables), so that one failed run in
+# six outweighs any accuracy gained in the others. A trap never costs more.
 FAILURE_COST = 100.0
 CONFIRM = 3  # candidates flown again on fresh tuning seeds
 
@@ -164,7 +165,7 @@ def run_cost(summary: dict) -> float:
     cost = summary.get("tracking_cost")
     if summary.get("outcome") != "trap" or cost is None or not math.isfinite(cost):
         return FAILURE_COST
-    return float(cost)
+    return min(float(cost), FAILURE_COST)  # a wild trap is no worse than a failure
 
 
 def _fly(task) -> tuple[int, int, float, str, float]:
@@ -188,7 +189,7 @@ class TuningResult(NamedTuple):
     """The search: each candidate's settings and score, the default's and the best's."""
 
     controller: str
-    history: pd.DataFrame  # per candidate: settings, score, confirmed score, traps, step time
+    history: pd.DataFrame  # per candidate: settings, scores, traps, step time, each run's cost
     best: dict
     best_score: float  # over the 2 runs landings of the confirmation
     default_score: float  # the default's, over the same 2 runs landings as the pick's
@@ -238,6 +239,7 @@ def tune(scenario: ScenarioConfig, controller: str, budget: int, runs: int, wind
     history = pd.DataFrame(trials).assign(
         score=search, confirmed_score=final, traps=traps, rejected=rejected,
         runs_flown=np.isfinite(costs).sum(axis=1), step_time_p95_ms=step_p95,
+        **{f"cost_run_{r}": costs[:, r] for r in range(2 * runs)},
     )  # fmt: skip
     best = int(np.nanargmin(final))
     default = final[0]
