@@ -273,3 +273,55 @@ def test_the_script_writes_each_search_and_a_tuned_scenario_file(tmp_path, capsy
     assert (out / "tuned.toml").read_text() == text
     assert module.main([*argv[:-2], "--seed", "2024", "--out", str(tmp_path / "x")]) == 2
     assert "comparison's" in capsys.readouterr().err
+
+
+def _tuned_vs_default():
+    import importlib.util
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "tuned_vs_default.py"
+    spec = importlib.util.spec_from_file_location("tuned_vs_default", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_tuned_design_is_paired_with_its_default_on_the_same_runs():
+    """A tuned design better by a noisy 0.5 of cost and 10 mm of RMSE on 30 runs, waving
+    off none of the 4 its default waved off: the paired differences are those of the runs
+    both landed, the McNemar counts the discordant runs, and folders of other seeds are
+    refused."""
+    from scipy.stats import ttest_rel
+
+    module = _tuned_vs_default()
+    rng = np.random.default_rng(4)
+    rows = []
+    for run in range(30):
+        base, cost = 0.15 + 0.02 * rng.standard_normal(), 8.0 + rng.standard_normal()
+        for design, shift in (("default", 0.0), ("tuned", 1.0)):
+            rows.append({"scenario": "realistic", "controller": "mppi", "wind": "severe",
+                         "run": run, "seed": 1000 + run,
+                         "status": "wave_off" if design == "default" and run < 4 else "landed",
+                         "outcome": "wave_off" if design == "default" and run < 4 else "trap",
+                         "rmse_m": base - 0.01 * shift + 0.003 * rng.standard_normal(),
+                         "landing_error_m": base, "design": design,
+                         "tracking_cost": cost - 0.5 * shift
+                         + 0.2 * rng.standard_normal()})  # fmt: skip
+    frame = pd.DataFrame(rows)
+    default, tuned = (frame[frame.design == d].drop(columns="design") for d in ("default", "tuned"))
+    row = module.paired_table(default, tuned).iloc[0]
+    both = range(4, 30)
+    d = (
+        tuned.set_index("run").loc[both, "tracking_cost"]
+        - default.set_index("run").loc[both, "tracking_cost"]
+    )
+    assert row["pairs"] == 26 and row["tracking_cost_diff"] == pytest.approx(d.mean())
+    assert row["tracking_cost_diff_p"] == pytest.approx(
+        ttest_rel(tuned.set_index("run").loc[both, "tracking_cost"],
+                  default.set_index("run").loc[both, "tracking_cost"]).pvalue, rel=1e-9
+    )  # fmt: skip
+    assert (row["succeeded_only_controller"], row["succeeded_only_reference"]) == (4, 0)
+    text = module.markdown(module.paired_table(default, tuned))
+    assert "| mppi | severe | 26 | 87 / 100 % | 4 / 0 (p 0.12) |" in text
+    with pytest.raises(ConfigError, match="not of one seed"):
+        module.paired_table(default, tuned.assign(seed=tuned["seed"] + 1))
