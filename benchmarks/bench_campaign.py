@@ -6,7 +6,7 @@ campaign directory; each configuration in the same run. Also prints the client's
 resident memory, which stays flat in the number of runs because every finished run is
 streamed to disk.
 
-Target (issue 5): 1000 landings in at most 3 minutes with 2 workers (>= 333 per minute).
+Target: 1000 landings in at most 3 minutes with 2 workers (>= 333 per minute).
 
 Run: ``.venv/bin/python benchmarks/bench_campaign.py [--runs 1000] [--workers 0 1 2]``
 (``--workers 2`` alone times the target's configuration; 0 is the serial loop).

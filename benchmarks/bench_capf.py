@@ -5,7 +5,7 @@ preset (warm, compiled kernels) and reports the median and 95th percentile of th
 ``CapfController.step`` (copying the observation, random numbers, kernel, bookkeeping).
 Ratios are against the ``capf-improved``, N = 50, H = 8, genealogy case of the same run.
 
-Targets (issue 3): N = 50, H = 8 at a median of 0.10 ms or less; N = 1000 with the
+Targets: N = 50, H = 8 at a median of 0.10 ms or less; N = 1000 with the
 genealogy smoother under 2 ms.
 
 Run: ``.venv/bin/python benchmarks/bench_capf.py [--quick]``

@@ -6,7 +6,7 @@ Prints a table with
 * the steady-state time per approach (median of repeats), against the same kernels run
   as plain Python (``.py_func``) in the same run.
 
-Target (issue 2): under 5 ms per approach after compilation.
+Target: under 5 ms per approach after compilation.
 
 Run: ``.venv/bin/python benchmarks/bench_environment.py``
 """

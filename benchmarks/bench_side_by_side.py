@@ -7,7 +7,7 @@ callbacks). The script runs one such process alone, then two at once (the two co
 2-worker campaign, or of two pytest-xdist workers), then one that freezes its heap after
 its warm-up (``campaign.runner.freeze_long_lived_objects``, as a campaign worker does). A
 process that wastes the other core (spinning threads) shows as the side-by-side median
-above the one alone (``docs/performance.md``, eleventh session of issue 13).
+above the one alone (``docs/performance.md``).
 
 Run: ``.venv/bin/python benchmarks/bench_side_by_side.py [--landings 12]``
 """

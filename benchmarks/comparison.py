@@ -1,4 +1,4 @@
-"""The comparison of issue 12: every controller x wind x both scenarios, on common random
+"""The comparison: every controller x wind x both scenarios, on common random
 numbers, with paired differences against ``capf-improved``.
 
 One campaign directory holds it all (``carrier_landing.campaign``: resumable, run ``i`` of

@@ -1,4 +1,4 @@
-"""Where the improved CAPF wins over the traditional one, if anywhere (issue 11 item 7).
+"""Where the improved CAPF wins over the traditional one, if anywhere.
 
 Paired comparison on common random numbers: for each setting, run ``i`` of ``capf`` and of
 ``capf-improved`` meet the same sea, gusts and sensor noise (the same seed); the setting is

@@ -1,4 +1,4 @@
-"""Where one landing's time goes (issue 13 item 3): ``cProfile`` over whole landings.
+"""Where one landing's time goes: ``cProfile`` over whole landings.
 
 Run: ``.venv/bin/python benchmarks/profile_landing.py [--controller capf-improved]
 [--scenario paper] [--wind moderate] [--landings 2] [--lines 40]``. One landing is flown

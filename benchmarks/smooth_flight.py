@@ -1,4 +1,4 @@
-"""Smooth flight (issue 11 item 9): what a controller adds to the airframe's gust loads.
+"""Smooth flight: what a controller adds to the airframe's gust loads.
 
 For each wind and seed, the controller and the open-loop trimmed glide (``hold-trim``,
 wave-off off so it flies on) meet the same gusts, sea and sensor noise (common random

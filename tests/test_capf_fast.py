@@ -1,4 +1,4 @@
-"""The CAPF's fast path (issue 13): resampling skipped where it cannot help, and only the
+"""The CAPF's fast path: resampling skipped where it cannot help, and only the
 random numbers a solve reads drawn, in a fixed order.
 
 The importance-sampling answer is recomputed independently: each drawn (projected) move is

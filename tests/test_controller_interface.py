@@ -1,4 +1,4 @@
-"""A user's own controller flies like a built-in one (issue 10, docs/api.md).
+"""A user's own controller flies like a built-in one (docs/api.md).
 
 The controllers below live in a module written to a temporary directory, as a user's would:
 they are found by import path (``module:Class``), by an entry point of an installed

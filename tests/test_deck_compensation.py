@@ -1,4 +1,4 @@
-"""Deck-motion compensation as in an ACLS (issue 11 item 4): the reference's deck term is
+"""Deck-motion compensation as in an ACLS: the reference's deck term is
 phased in over the last seconds before touchdown, with the weight known in closed form."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The optional soft load-factor limit of the NMPC problem (issue 11 item 3).
+"""The optional soft load-factor limit of the NMPC problem.
 
 ``load_penalty = q_load (max(n_z - n_max, 0)^2 + max(n_min - n_z, 0)^2)``: at trim
 ``n_z = cos(theta)`` (tests/test_loads.py), so the penalty there is known in closed form;

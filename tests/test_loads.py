@@ -1,4 +1,4 @@
-"""Loads and ride quality (issue 11 item 3): the normal load factor, the pitch acceleration,
+"""Loads and ride quality: the normal load factor, the pitch acceleration,
 the elevator rate and their summary, against answers known without the force model.
 
 * At trim the aircraft is unaccelerated, so the aerodynamic normal force carries the

@@ -8,8 +8,8 @@ changes what is flown (stream order, a re-typed equation, a moved step), which t
 known-answer tests need not.
 Floats agree to round-off (1e-9 relative); statuses and counts exactly.
 
-Fields that a pin may predate (issue 10: ``invalid_controls``, ``saturated_controls`` and
-``error``) are checked for their values in a nominal run (0, 0, ""); ``loads`` (issue 11)
+Fields that a pin may predate (``invalid_controls``, ``saturated_controls`` and
+``error``) are checked for their values in a nominal run (0, 0, ""); ``loads``
 is then left to its own tests. The current pin holds them all and compares them too.
 """
 

@@ -1,4 +1,4 @@
-"""The named scenarios (issue 11 item 8) and the start on the reference (item 4).
+"""The named scenarios and the start on the reference.
 
 ``trim-on-slope``: in a steady headwind ``W`` the air path ``ga`` that flies the ground
 path ``gg`` at airspeed ``V`` satisfies ``V sin(ga - gg) = -W sin(gg)``; the run then starts

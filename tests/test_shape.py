@@ -1,4 +1,4 @@
-"""The shape the architecture asks for (issue 10, HOUSE_STYLE habits 13-15): no function
+"""The shape the architecture asks for (HOUSE_STYLE habits 13-15): no function
 over 80 lines, no source file over 400 lines. Counted from the syntax tree, so a
 violation names the file, the function and its length."""
 
