@@ -30,6 +30,7 @@ from carrier_landing.campaign.runner import scenario_for_wind
 from carrier_landing.campaign.store import load_spec, read_campaign
 from carrier_landing.errors import CarrierLandingError
 from carrier_landing.output import write_text
+from carrier_landing.simulation.schema import Status
 from carrier_landing.simulation.setup import build_run
 
 
@@ -52,7 +53,7 @@ def floor_table(runs: pd.DataFrame) -> pd.DataFrame:
     """Per scenario, controller and wind, over the landed runs: the fit of the signed
     vertical miss on the height bias, the landing error, the bias floor and what is left."""
     rows = []
-    landed = runs[np.isfinite(runs["vertical_miss_m"])]
+    landed = runs[runs["status"] == Status.LANDED.value]
     for (scenario, controller, wind), g in landed.groupby(
         ["scenario", "controller", "wind"], sort=False
     ):

@@ -26,14 +26,14 @@ def _runs(rng, controller, wind, gain, noise_std, n=40):
     noise = rng.normal(0.0, noise_std, n)
     return pd.DataFrame({"scenario": "realistic", "controller": controller, "wind": wind,
                          "height_bias_m": bias, "vertical_miss_m": -gain * bias + noise,
-                         "noise": noise})  # fmt: skip
+                         "noise": noise, "status": "landed"})  # fmt: skip
 
 
 def test_the_table_recovers_a_known_bias_response_per_cell_over_the_landed_runs():
     rng = np.random.default_rng(4)
     a = _runs(rng, "follows", "moderate", gain=1.0, noise_std=0.02)
     b = _runs(rng, "ignores", "moderate", gain=0.0, noise_std=0.05)
-    b.loc[:4, "vertical_miss_m"] = np.nan  # five runs that did not land
+    b.loc[:4, "status"] = "wave_off"  # five runs that did not land (their miss is defined)
     table = _module().floor_table(pd.concat([a, b], ignore_index=True))
     follows, ignores = (table[table.controller == c].iloc[0] for c in ("follows", "ignores"))
     assert follows.runs == 40 and ignores.runs == 35
