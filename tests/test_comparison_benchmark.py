@@ -4,24 +4,19 @@ per scenario with the paired differences, bad input refused before anything is w
 
 from __future__ import annotations
 
-import importlib.util
 import re
 import shutil
 from pathlib import Path
 
 import pandas as pd
 
+from benchmark_scripts import load
 from carrier_landing.campaign.runner import run_seed
 from carrier_landing.control.registry import CONTROLLER_KINDS
 
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "comparison.py"
-
 
 def _module():
-    spec = importlib.util.spec_from_file_location("comparison_benchmark", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load("comparison")
 
 
 def test_the_default_is_every_built_in_controller_in_both_scenarios():

@@ -3,22 +3,16 @@ floor and the error left, against runs whose miss is made of a known bias and no
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
 import pytest
 from scipy import stats
 
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "navigation_floor.py"
+from benchmark_scripts import load
 
 
 def _module():
-    spec = importlib.util.spec_from_file_location("navigation_floor", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load("navigation_floor")
 
 
 def _runs(rng, controller, wind, gain, noise_std, n=40):

@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 from scipy.stats import qmc
 
+from benchmark_scripts import load
 from carrier_landing.campaign.tuning import (
     FAILURE_COST,
     SPACES,
@@ -242,15 +243,9 @@ def test_the_script_writes_each_search_and_a_tuned_scenario_file(tmp_path, capsy
     """benchmarks/tune_controllers.py at its smallest, into a folder that does not exist
     yet: the search's CSV and a scenario file the comparison reads back; the comparison's
     own seed is refused as a tuning seed."""
-    import importlib.util
-    from pathlib import Path
-
     from carrier_landing.config import load_scenario
 
-    script = Path(__file__).resolve().parents[1] / "benchmarks" / "tune_controllers.py"
-    spec = importlib.util.spec_from_file_location("tune_controllers", script)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load("tune_controllers")
     out = tmp_path / "new" / "tuning"
     argv = ["--controllers", "lqr", "--budget", "2", "--runs", "1", "--wind", "light",
             "--workers", "0", "--out", str(out)]  # fmt: skip
@@ -276,14 +271,7 @@ def test_the_script_writes_each_search_and_a_tuned_scenario_file(tmp_path, capsy
 
 
 def _tuned_vs_default():
-    import importlib.util
-    from pathlib import Path
-
-    script = Path(__file__).resolve().parents[1] / "benchmarks" / "tuned_vs_default.py"
-    spec = importlib.util.spec_from_file_location("tuned_vs_default", script)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load("tuned_vs_default")
 
 
 def test_the_tuned_design_is_paired_with_its_default_on_the_same_runs():
