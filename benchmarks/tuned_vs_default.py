@@ -21,13 +21,11 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
-from carrier_landing.campaign.compare import P_COLUMNS, compare
-from carrier_landing.campaign.stats import holm
+from carrier_landing.campaign.compare import compare, with_holm
 from carrier_landing.campaign.store import read_campaign
-from carrier_landing.campaign.tables import HOLM_LEVEL, HOLM_MARK, MM, difference, number
+from carrier_landing.campaign.tables import number, paired_cell, trapped_only_cell
 from carrier_landing.errors import CarrierLandingError, ConfigError
 from carrier_landing.output import write_text
 
@@ -57,20 +55,7 @@ def paired_table(default: pd.DataFrame, tuned: pd.DataFrame) -> pd.DataFrame:
         rows.append(row)
     if not rows:
         raise ConfigError("tuned_vs_default: no controller and wind flown in both folders")
-    out = pd.DataFrame(rows).reset_index(drop=True)
-    adjusted = holm(out[P_COLUMNS].to_numpy(float).ravel()).reshape(len(out), -1)
-    return out.assign(**{f"{c}_holm": adjusted[:, i] for i, c in enumerate(P_COLUMNS)})
-
-
-def _mark(row, column: str) -> str:
-    p = row[f"{column}_holm"]
-    return HOLM_MARK if np.isfinite(p) and p < HOLM_LEVEL else ""
-
-
-def _diff(r, name: str, unit: str, scale: float, decimals: int) -> str:
-    text = difference(r[f"{name}_diff{unit}"], r[f"{name}_diff_ci_low{unit}"],
-                      r[f"{name}_diff_ci_high{unit}"], decimals, scale)  # fmt: skip
-    return text + _mark(r, f"{name}_diff_p")
+    return with_holm(pd.DataFrame(rows).reset_index(drop=True))
 
 
 def markdown(table: pd.DataFrame) -> str:
@@ -84,10 +69,8 @@ def markdown(table: pd.DataFrame) -> str:
         lines.append(" | ".join([
             f"| {r['controller'].removesuffix(TUNED)}", r["wind"], f"{r['pairs']:.0f}",
             f"{100 * r['default_trap_rate']:.0f} / {100 * r['trap_rate']:.0f} %",
-            f"{r['succeeded_only_controller']:.0f} / {r['succeeded_only_reference']:.0f} "
-            f"(p {r['mcnemar_p']:.2g}){_mark(r, 'mcnemar_p')}",
-            _diff(r, "tracking_cost", "", 1.0, 3), _diff(r, "rmse", "_m", MM, 1),
-            _diff(r, "landing_error", "_m", MM, 1),
+            trapped_only_cell(r), paired_cell(r, "tracking_cost", "", 1.0, 3),
+            paired_cell(r, "rmse"), paired_cell(r, "landing_error"),
             f"{number(r['default_n_z_std_mean_g'], 3)} → {number(r['n_z_std_mean_g'], 3)}",
             f"{number(r['default_control_tv_delta_e_mean_rad'], 2)} → "
             f"{number(r['control_tv_delta_e_mean_rad'], 2)}",

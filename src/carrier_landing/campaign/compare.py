@@ -280,8 +280,8 @@ def _paired(g, ref, key, seed: int, method: str, level: float) -> dict[str, floa
 P_COLUMNS = ["mcnemar_p", *(f"{name}_diff_p" for name in PAIRED_METRICS)]
 
 
-def _with_holm(table: pd.DataFrame) -> pd.DataFrame:
-    """Add ``<p>_holm`` for every p-value column: the table is one family."""
+def with_holm(table: pd.DataFrame) -> pd.DataFrame:
+    """Add ``<p>_holm`` for every p-value column of ``table``: the table is one family."""
     if not len(table):
         return table.assign(**{f"{c}_holm": pd.Series(dtype=float) for c in P_COLUMNS})
     adjusted = holm(table[P_COLUMNS].to_numpy(float).ravel()).reshape(len(table), -1)
@@ -322,4 +322,4 @@ def compare(
             ref = None
         row.update(_paired(g, ref, key, seed, interval, level))
         rows.append(row)
-    return _with_holm(pd.DataFrame(rows))
+    return with_holm(pd.DataFrame(rows))

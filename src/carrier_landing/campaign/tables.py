@@ -128,16 +128,16 @@ def columns(reference: str, with_paper: bool) -> list[Column]:
                lambda r: number(r["rmse_mean_m"] * MM, 1)),
         Column(rmse, "paper", "Paper RMSE, mm", lambda r: number(r["paper_rmse_m"] * MM, 1)),
         Column(vs, "landing error", f"Δ landing error vs {reference}, mm (95 % CI)",
-               lambda r: _paired(r, "landing_error")),
+               lambda r: paired_cell(r, "landing_error")),
         Column(vs, "RMSE", f"Δ RMSE vs {reference}, mm (95 % CI)",
-               lambda r: _paired(r, "rmse")),
+               lambda r: paired_cell(r, "rmse")),
         Column("Tracking cost", "mean", "Tracking cost (mean)",
                lambda r: number(r["tracking_cost_mean"], 3)),
         Column("Tracking cost", f"Δ vs {reference} (95\u00a0%\u00a0CI)",
                f"Δ tracking cost vs {reference} (95 % CI)",
-               lambda r: _paired(r, "tracking_cost", "", 1.0, 3)),
+               lambda r: paired_cell(r, "tracking_cost", "", 1.0, 3)),
         Column("", "Trapped only: this / reference (McNemar p)",
-               "Trapped only: this / reference (McNemar p)", _trapped_only),
+               "Trapped only: this / reference (McNemar p)", trapped_only_cell),
         Column("", "Touchdown x − x_d, m (mean ± sd)", "Touchdown x − x_d, m (mean ± sd)",
                lambda r: mean_sd(r["touchdown_dispersion_mean_m"],
                                  r["touchdown_dispersion_std_m"], 2)),
@@ -166,7 +166,8 @@ def _holm_mark(row, column: str) -> str:
     return HOLM_MARK if _ok(p) and p < HOLM_LEVEL else ""
 
 
-def _paired(row, name: str, unit: str = "_m", scale: float = MM, decimals: int = 1) -> str:
+def paired_cell(row, name: str, unit: str = "_m", scale: float = MM, decimals: int = 1) -> str:
+    """A row's paired difference of ``name`` with its interval and Holm mark."""
     if row["controller"] == row["reference"]:
         return "reference"
     text = difference(*row[[f"{name}_diff{unit}", f"{name}_diff_ci_low{unit}",
@@ -266,7 +267,8 @@ FLEET_FIGURES = (
 )
 
 
-def _trapped_only(row) -> str:
+def trapped_only_cell(row) -> str:
+    """A row's discordant traps (this / the reference) with the McNemar p and Holm mark."""
     if row["controller"] == row["reference"] or not _ok(row.get("mcnemar_p")):
         return ""
     return (f"{row['succeeded_only_controller']:.0f} / {row['succeeded_only_reference']:.0f} "
@@ -283,17 +285,17 @@ def summary_columns(reference: str) -> list[Column]:
         Column("", f"Traps ({ci})", "Traps (95 % CI)",
                lambda r: success(r["trap_rate"], r["trap_ci_low"], r["trap_ci_high"])),
         Column("", f"Trapped only: this / {reference} (McNemar p)",
-               f"Trapped only: this / {reference} (McNemar p)", _trapped_only),
+               f"Trapped only: this / {reference} (McNemar p)", trapped_only_cell),
         Column("Tracking cost", "mean", "Tracking cost",
                lambda r: number(r["tracking_cost_mean"], 3)),
         Column("Tracking cost", f"Δ ({ci})", f"Δ tracking cost ({ci})",
-               lambda r: _paired(r, "tracking_cost", "", 1.0, 3)),
+               lambda r: paired_cell(r, "tracking_cost", "", 1.0, 3)),
         Column("RMSE, mm", "mean", "RMSE, mm", lambda r: number(r["rmse_mean_m"] * MM, 1)),
-        Column("RMSE, mm", f"Δ ({ci})", f"Δ RMSE, mm ({ci})", lambda r: _paired(r, "rmse")),
+        Column("RMSE, mm", f"Δ ({ci})", f"Δ RMSE, mm ({ci})", lambda r: paired_cell(r, "rmse")),
         Column("Landing error, mm", "mean", "Landing error, mm",
                lambda r: number(r["landing_error_mean_m"] * MM, 1)),
         Column("Landing error, mm", f"Δ ({ci})", f"Δ landing error, mm ({ci})",
-               lambda r: _paired(r, "landing_error")),
+               lambda r: paired_cell(r, "landing_error")),
         Column("", "n_z std, g", "n_z std, g", lambda r: number(r["n_z_std_mean_g"], 3)),
         Column("", "Elevator TV, rad", "Elevator TV, rad",
                lambda r: number(r["control_tv_delta_e_mean_rad"], 2)),
