@@ -205,8 +205,10 @@ def tune(scenario: ScenarioConfig, controller: str, budget: int, runs: int, wind
     trials = candidates(controller, budget, seed, space)
     base = with_overrides(scenario, {"environment.wind.scale": wind})
     scenarios = [with_settings(base, controller, t) for t in trials]  # all validated first
-    rejected = _rejected(scenarios, controller)
-    warm_up(build_run(scenarios[0], 0, controller))  # the kernels compiled once, here
+    # The default must build (its error stops the search); its run compiles the kernels
+    # once, here. Every other candidate is built once to see whether its checks reject it.
+    warm_up(build_run(scenarios[0], 0, controller))
+    rejected = ["", *_rejected(scenarios[1:], controller)]
 
     def tasks(candidates_, run_indices):
         return [(scenarios[i].model_dump(mode="json"), controller, i, r, run_seed(seed, wind, r))
@@ -251,16 +253,13 @@ def tune(scenario: ScenarioConfig, controller: str, budget: int, runs: int, wind
 def _rejected(scenarios: list[ScenarioConfig], controller: str) -> list[str]:
     """Per candidate, why its controller could not be built ("" where it could): a design
     its own checks reject (an ACLS whose loops miss the required margins, say) is a
-    candidate that failed, scored :data:`FAILURE_COST` without a flight. The default must
-    build."""
+    candidate that failed, scored :data:`FAILURE_COST` without a flight."""
     out = []
-    for i, scenario in enumerate(scenarios):
+    for scenario in scenarios:
         try:
             build_run(scenario, 0, controller)
             out.append("")
         except ControllerError as exc:
-            if i == 0:
-                raise
             out.append(str(exc))
     return out
 
